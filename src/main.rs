@@ -1,0 +1,2 @@
+//! The `hoapimit` binary.
+fn main() {}
