@@ -1,0 +1,472 @@
+//! Scoring: forward log-likelihood, Viterbi, and the forward-backward E-step.
+//!
+//! Scoring always runs in log space: a scaled forward pass underflows exactly on the novel
+//! motions the gesture database must recognise as novel (hmmlearn's "scaling" does, on 150
+//! of 180 cross-action pairs of the reference data). Training runs the cheaper scaled
+//! recursion on emissions shifted by their per-frame maximum, and falls back to log space
+//! for any sequence where a normaliser underflows.
+
+use crate::{Hmm, HmmError, Result, Sequence};
+
+/// Result of a Viterbi decode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViterbiPath {
+    /// max over paths of ln P(O, path).
+    pub log_prob: f64,
+    /// The most likely state for every frame.
+    pub states: Vec<usize>,
+}
+
+impl ViterbiPath {
+    /// The path run-length encoded as (state, run length), as in the reference vectors.
+    pub fn run_lengths(&self) -> Vec<(usize, usize)> {
+        let mut out: Vec<(usize, usize)> = Vec::new();
+        for &s in &self.states {
+            match out.last_mut() {
+                Some((last, run)) if *last == s => *run += 1,
+                _ => out.push((s, 1)),
+            }
+        }
+        out
+    }
+}
+
+/// Reusable buffers so that repeated scoring and training do not allocate.
+#[derive(Debug, Default, Clone)]
+pub struct Workspace {
+    pub(crate) log_b: Vec<f64>,
+    pub(crate) b: Vec<f64>,
+    pub(crate) shift: Vec<f64>,
+    pub(crate) alpha: Vec<f64>,
+    pub(crate) beta: Vec<f64>,
+    pub(crate) scale: Vec<f64>,
+    pub(crate) back: Vec<u32>,
+    pub(crate) scratch: Vec<f64>,
+}
+
+impl Workspace {
+    /// An empty workspace; buffers grow to the largest sequence seen.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn prepare(&mut self, t: usize, n: usize, d: usize) {
+        let tn = t * n;
+        for v in [&mut self.log_b, &mut self.alpha] {
+            if v.len() < tn {
+                v.resize(tn, 0.0);
+            }
+        }
+        if self.scratch.len() < d {
+            self.scratch.resize(d, 0.0);
+        }
+    }
+}
+
+#[inline]
+fn log_add(a: f64, b: f64) -> f64 {
+    if a == f64::NEG_INFINITY {
+        return b;
+    }
+    if b == f64::NEG_INFINITY {
+        return a;
+    }
+    let (hi, lo) = if a > b { (a, b) } else { (b, a) };
+    hi + (lo - hi).exp().ln_1p()
+}
+
+fn log_sum(xs: &[f64]) -> f64 {
+    let m = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    m + xs.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
+}
+
+impl Hmm {
+    fn check_dim(&self, seq: &Sequence) -> Result<()> {
+        if seq.dim() != self.dim {
+            return Err(HmmError::DimensionMismatch {
+                expected: self.dim,
+                got: seq.dim(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Fills `ws.log_b[t·N + j]` = ln b_j(x_t).
+    pub(crate) fn emissions(&self, seq: &Sequence, ws: &mut Workspace) {
+        let n = self.n_states();
+        ws.prepare(seq.len(), n, self.dim);
+        let Workspace { log_b, scratch, .. } = ws;
+        for (t, x) in seq.frames().enumerate() {
+            let row = &mut log_b[t * n..(t + 1) * n];
+            for (o, g) in row.iter_mut().zip(&self.states) {
+                *o = g.log_density(x, scratch);
+            }
+        }
+    }
+
+    /// ln P(O | model), summed over all state paths (hmmlearn's `score`).
+    pub fn log_likelihood(&self, seq: &Sequence) -> Result<f64> {
+        self.log_likelihood_with(seq, &mut Workspace::new())
+    }
+
+    /// [`Hmm::log_likelihood`] with caller-owned buffers.
+    pub fn log_likelihood_with(&self, seq: &Sequence, ws: &mut Workspace) -> Result<f64> {
+        self.check_dim(seq)?;
+        self.emissions(seq, ws);
+        Ok(self.forward_log(seq.len(), ws))
+    }
+
+    /// Per-frame forward log-likelihood ln P(O | model) / T, the quantity compared with ε.
+    pub fn log_likelihood_per_frame(&self, seq: &Sequence) -> Result<f64> {
+        Ok(self.log_likelihood(seq)? / seq.len() as f64)
+    }
+
+    /// Log-space forward pass over `ws.log_b`; leaves ln α in `ws.alpha`.
+    pub(crate) fn forward_log(&self, t_len: usize, ws: &mut Workspace) -> f64 {
+        let n = self.n_states();
+        let Workspace { log_b, alpha, .. } = ws;
+        alpha[0] = log_b[0];
+        for a in &mut alpha[1..n] {
+            *a = f64::NEG_INFINITY;
+        }
+        for t in 1..t_len {
+            let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
+            for j in 0..n {
+                let mut acc = f64::NEG_INFINITY;
+                for i in j.saturating_sub(2)..=j {
+                    let lt = self.log_trans[i * n + j];
+                    if lt != f64::NEG_INFINITY {
+                        acc = log_add(acc, prev[i] + lt);
+                    }
+                }
+                cur[j] = acc + log_b[t * n + j];
+            }
+        }
+        log_sum(&alpha[(t_len - 1) * n..t_len * n])
+    }
+
+    /// Log-space backward pass; fills ln β in `ws.beta`.
+    fn backward_log(&self, t_len: usize, ws: &mut Workspace) {
+        let n = self.n_states();
+        if ws.beta.len() < t_len * n {
+            ws.beta.resize(t_len * n, 0.0);
+        }
+        let Workspace { log_b, beta, .. } = ws;
+        for b in &mut beta[(t_len - 1) * n..t_len * n] {
+            *b = 0.0;
+        }
+        for t in (0..t_len - 1).rev() {
+            let (cur, next) = beta[t * n..(t + 2) * n].split_at_mut(n);
+            for i in 0..n {
+                let mut acc = f64::NEG_INFINITY;
+                for j in i..(i + 3).min(n) {
+                    let lt = self.log_trans[i * n + j];
+                    if lt != f64::NEG_INFINITY {
+                        acc = log_add(acc, lt + log_b[(t + 1) * n + j] + next[j]);
+                    }
+                }
+                cur[i] = acc;
+            }
+        }
+    }
+
+    /// The most likely state path and its log-probability (the paper's scoring, §II-A).
+    pub fn viterbi(&self, seq: &Sequence) -> Result<ViterbiPath> {
+        self.viterbi_with(seq, &mut Workspace::new())
+    }
+
+    /// [`Hmm::viterbi`] with caller-owned buffers.
+    pub fn viterbi_with(&self, seq: &Sequence, ws: &mut Workspace) -> Result<ViterbiPath> {
+        let log_prob = self.viterbi_log_prob_with(seq, ws)?;
+        let n = self.n_states();
+        let t_len = seq.len();
+        let last = &ws.alpha[(t_len - 1) * n..t_len * n];
+        let mut best = 0;
+        for (j, &v) in last.iter().enumerate() {
+            if v > last[best] {
+                best = j;
+            }
+        }
+        let mut states = vec![0usize; t_len];
+        states[t_len - 1] = best;
+        for t in (1..t_len).rev() {
+            best = ws.back[t * n + best] as usize;
+            states[t - 1] = best;
+        }
+        Ok(ViterbiPath { log_prob, states })
+    }
+
+    /// Only the Viterbi log-probability (no path), allocation-free with a warm workspace.
+    pub fn viterbi_log_prob_with(&self, seq: &Sequence, ws: &mut Workspace) -> Result<f64> {
+        self.check_dim(seq)?;
+        self.emissions(seq, ws);
+        let n = self.n_states();
+        let t_len = seq.len();
+        if ws.back.len() < t_len * n {
+            ws.back.resize(t_len * n, 0);
+        }
+        let Workspace {
+            log_b, alpha, back, ..
+        } = ws;
+        alpha[0] = log_b[0];
+        for a in &mut alpha[1..n] {
+            *a = f64::NEG_INFINITY;
+        }
+        for t in 1..t_len {
+            let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
+            for j in 0..n {
+                let mut best = f64::NEG_INFINITY;
+                let mut arg = j;
+                // Ascending i, strict >: ties go to the lowest predecessor, like hmmlearn.
+                for i in j.saturating_sub(2)..=j {
+                    let lt = self.log_trans[i * n + j];
+                    if lt == f64::NEG_INFINITY {
+                        continue;
+                    }
+                    let v = prev[i] + lt;
+                    if v > best {
+                        best = v;
+                        arg = i;
+                    }
+                }
+                cur[j] = best + log_b[t * n + j];
+                back[t * n + j] = arg as u32;
+            }
+        }
+        Ok(alpha[(t_len - 1) * n..t_len * n]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max))
+    }
+
+    /// Per-frame Viterbi log-probability.
+    pub fn viterbi_per_frame(&self, seq: &Sequence) -> Result<f64> {
+        Ok(self.viterbi(seq)?.log_prob / seq.len() as f64)
+    }
+
+    /// Posterior state probabilities γ_t(i) (T×N, row-major) and ln P(O).
+    pub fn posteriors(&self, seq: &Sequence) -> Result<(Vec<f64>, f64)> {
+        self.check_dim(seq)?;
+        let mut ws = Workspace::new();
+        let mut stats = crate::train::Stats::new(self.n_states(), self.dim);
+        let mut gamma = Vec::new();
+        let ll = self.e_step(seq, &mut ws, &mut stats, Some(&mut gamma));
+        Ok((gamma, ll))
+    }
+
+    /// E-step for one sequence: accumulates expected counts into `stats` and returns ln P(O).
+    /// Tries the scaled recursion first and falls back to log space if it underflows.
+    pub(crate) fn e_step(
+        &self,
+        seq: &Sequence,
+        ws: &mut Workspace,
+        stats: &mut crate::train::Stats,
+        gamma_out: Option<&mut Vec<f64>>,
+    ) -> f64 {
+        self.emissions(seq, ws);
+        match self.e_step_scaled(seq, ws, stats, gamma_out.is_some()) {
+            Some(ll) => {
+                if let Some(g) = gamma_out {
+                    collect_gamma(ws, seq.len(), self.n_states(), g);
+                }
+                ll
+            }
+            None => {
+                stats.fallbacks += 1;
+                let ll = self.e_step_log(seq, ws, stats);
+                if let Some(g) = gamma_out {
+                    collect_gamma(ws, seq.len(), self.n_states(), g);
+                }
+                ll
+            }
+        }
+    }
+
+    /// Scaled forward-backward on emissions shifted by their per-frame maximum. Returns
+    /// `None` (and leaves `stats` untouched) if any normaliser underflows or overflows.
+    fn e_step_scaled(
+        &self,
+        seq: &Sequence,
+        ws: &mut Workspace,
+        stats: &mut crate::train::Stats,
+        keep_gamma: bool,
+    ) -> Option<f64> {
+        let n = self.n_states();
+        let t_len = seq.len();
+        let tn = t_len * n;
+        for v in [&mut ws.b, &mut ws.beta] {
+            if v.len() < tn {
+                v.resize(tn, 0.0);
+            }
+        }
+        if ws.shift.len() < t_len {
+            ws.shift.resize(t_len, 0.0);
+        }
+        if ws.scale.len() < t_len {
+            ws.scale.resize(t_len, 0.0);
+        }
+        let Workspace {
+            log_b,
+            b,
+            shift,
+            alpha,
+            beta,
+            scale,
+            ..
+        } = ws;
+        for t in 0..t_len {
+            let row = &log_b[t * n..(t + 1) * n];
+            let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            shift[t] = m;
+            for (o, l) in b[t * n..(t + 1) * n].iter_mut().zip(row) {
+                *o = (l - m).exp();
+            }
+        }
+        let trans = &self.trans;
+        // Forward, normalised per frame: α̂_t = α_t / Π c.
+        alpha[0] = b[0];
+        for a in &mut alpha[1..n] {
+            *a = 0.0;
+        }
+        let mut ll = 0.0;
+        for t in 0..t_len {
+            if t > 0 {
+                let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
+                for j in 0..n {
+                    let mut acc = 0.0;
+                    for i in j.saturating_sub(2)..=j {
+                        acc += prev[i] * trans[i * n + j];
+                    }
+                    cur[j] = acc * b[t * n + j];
+                }
+            }
+            let cur = &mut alpha[t * n..(t + 1) * n];
+            let c: f64 = cur.iter().sum();
+            if !(c > 1e-290 && c.is_finite()) {
+                return None;
+            }
+            let inv = 1.0 / c;
+            for a in cur.iter_mut() {
+                *a *= inv;
+            }
+            scale[t] = c;
+            ll += c.ln() + shift[t];
+        }
+        // Backward with the same scales.
+        for v in &mut beta[(t_len - 1) * n..tn] {
+            *v = 1.0;
+        }
+        for t in (0..t_len - 1).rev() {
+            let (cur, next) = beta[t * n..(t + 2) * n].split_at_mut(n);
+            let inv = 1.0 / scale[t + 1];
+            let bn = &b[(t + 1) * n..(t + 2) * n];
+            for i in 0..n {
+                let mut acc = 0.0;
+                for j in i..(i + 3).min(n) {
+                    acc += trans[i * n + j] * bn[j] * next[j];
+                }
+                let v = acc * inv;
+                if !v.is_finite() {
+                    return None;
+                }
+                cur[i] = v;
+            }
+        }
+        // Check every γ normaliser before touching `stats`, so a fallback starts clean.
+        for t in 0..t_len {
+            let norm: f64 = (0..n).map(|i| alpha[t * n + i] * beta[t * n + i]).sum();
+            if !(norm > 1e-290 && norm.is_finite()) {
+                return None;
+            }
+        }
+        // Expected counts. ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}.
+        let d = self.dim;
+        for t in 0..t_len {
+            let a_row = &alpha[t * n..(t + 1) * n];
+            let b_row = &beta[t * n..(t + 1) * n];
+            let norm: f64 = (0..n).map(|i| a_row[i] * b_row[i]).sum();
+            let inv = 1.0 / norm;
+            let x = seq.frame(t);
+            for i in 0..n {
+                let g = a_row[i] * b_row[i] * inv;
+                stats.add_frame(i, g, x, d);
+            }
+            if t + 1 < t_len {
+                let inv_c = 1.0 / scale[t + 1];
+                let bn = &b[(t + 1) * n..(t + 2) * n];
+                let betan = &beta[(t + 1) * n..(t + 2) * n];
+                for i in 0..n {
+                    let ai = a_row[i] * inv_c;
+                    for j in i..(i + 3).min(n) {
+                        stats.trans[i * n + j] += ai * trans[i * n + j] * bn[j] * betan[j];
+                    }
+                }
+            }
+            if keep_gamma {
+                // Store normalised γ in place of α̂ so the caller can read it back.
+                let (a_row, b_row) = (&mut alpha[t * n..(t + 1) * n], &beta[t * n..(t + 1) * n]);
+                for i in 0..n {
+                    a_row[i] = a_row[i] * b_row[i] * inv;
+                }
+            }
+        }
+        stats.log_likelihood += ll;
+        stats.sequences += 1;
+        Some(ll)
+    }
+
+    /// Log-space forward-backward (the fallback).
+    fn e_step_log(
+        &self,
+        seq: &Sequence,
+        ws: &mut Workspace,
+        stats: &mut crate::train::Stats,
+    ) -> f64 {
+        let n = self.n_states();
+        let t_len = seq.len();
+        let ll = self.forward_log(t_len, ws);
+        self.backward_log(t_len, ws);
+        let d = self.dim;
+        let Workspace {
+            log_b, alpha, beta, ..
+        } = ws;
+        for t in 0..t_len {
+            let x = seq.frame(t);
+            // Renormalise γ per frame, as hmmlearn does.
+            let row: Vec<f64> = (0..n).map(|i| alpha[t * n + i] + beta[t * n + i]).collect();
+            let z = log_sum(&row);
+            for i in 0..n {
+                let g = (row[i] - z).exp();
+                stats.add_frame(i, g, x, d);
+            }
+            if t + 1 < t_len {
+                for i in 0..n {
+                    for j in i..(i + 3).min(n) {
+                        let lt = self.log_trans[i * n + j];
+                        if lt == f64::NEG_INFINITY {
+                            continue;
+                        }
+                        let v =
+                            alpha[t * n + i] + lt + log_b[(t + 1) * n + j] + beta[(t + 1) * n + j]
+                                - ll;
+                        stats.trans[i * n + j] += v.exp();
+                    }
+                }
+            }
+            for i in 0..n {
+                alpha[t * n + i] = (row[i] - z).exp();
+            }
+        }
+        stats.log_likelihood += ll;
+        stats.sequences += 1;
+        ll
+    }
+}
+
+fn collect_gamma(ws: &Workspace, t_len: usize, n: usize, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend_from_slice(&ws.alpha[..t_len * n]);
+}

@@ -1,0 +1,259 @@
+//! Baum-Welch training (paper §II-A, ref. [12]).
+
+use serde::{Deserialize, Serialize};
+
+use crate::inference::Workspace;
+use crate::model::{allowed, check_sequences, project_floor};
+use crate::{
+    CovarianceFloor, CovarianceType, Gaussian, Hmm, HmmConfig, HmmError, Result, Sequence,
+};
+
+/// Posterior weights below this are not accumulated into the M-step sums. Each skipped
+/// frame changes a state's moments by at most 1e-14 of a frame, far below the 1e-9 relative
+/// agreement with hmmlearn, and the left-to-right structure leaves most (t, state) pairs
+/// below it, which roughly halves the cost of an iteration.
+const GAMMA_SKIP: f64 = 1e-14;
+
+/// What one training run did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// Baum-Welch iterations run.
+    pub iterations: usize,
+    /// Total ln P(data) computed in the E-step of each iteration, i.e. under the parameters
+    /// *before* that iteration's update (hmmlearn's `monitor_.history`).
+    pub log_likelihood: Vec<f64>,
+    /// Total ln P(data) under the returned parameters.
+    pub final_log_likelihood: f64,
+    /// Whether the tolerance stopped training before `max_iterations`.
+    pub converged: bool,
+    /// How many times the log-likelihood fell by more than rounding noise between
+    /// consecutive iterations (0 for `MinEigenvalue` and `None` floors; can be > 0 for
+    /// `Ridge`).
+    pub decreases: usize,
+    /// State updates skipped because the state got (almost) no posterior mass.
+    pub empty_state_updates: usize,
+    /// Covariances that needed jitter to factorise.
+    pub repaired_states: usize,
+    /// Sequence E-steps that fell back from the scaled recursion to log space.
+    pub log_space_fallbacks: usize,
+    /// Frames in the training data.
+    pub frames: usize,
+}
+
+/// Expected sufficient statistics of one E-step, summed over sequences.
+#[derive(Debug, Clone)]
+pub(crate) struct Stats {
+    diag_only: bool,
+    post: Vec<f64>,
+    obs: Vec<f64>,
+    /// Σ γ x xᵀ, lower triangle of a row-major D×D block per state.
+    obs2: Vec<f64>,
+    pub(crate) trans: Vec<f64>,
+    pub(crate) log_likelihood: f64,
+    pub(crate) sequences: usize,
+    pub(crate) fallbacks: usize,
+}
+
+impl Stats {
+    pub(crate) fn new(n: usize, d: usize) -> Self {
+        Stats {
+            diag_only: false,
+            post: vec![0.0; n],
+            obs: vec![0.0; n * d],
+            obs2: vec![0.0; n * d * d],
+            trans: vec![0.0; n * n],
+            log_likelihood: 0.0,
+            sequences: 0,
+            fallbacks: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        for v in [
+            &mut self.post,
+            &mut self.obs,
+            &mut self.obs2,
+            &mut self.trans,
+        ] {
+            v.iter_mut().for_each(|x| *x = 0.0);
+        }
+        self.log_likelihood = 0.0;
+        self.sequences = 0;
+    }
+
+    #[inline]
+    pub(crate) fn add_frame(&mut self, i: usize, g: f64, x: &[f64], d: usize) {
+        if g < GAMMA_SKIP {
+            return;
+        }
+        self.post[i] += g;
+        let o = &mut self.obs[i * d..(i + 1) * d];
+        for (a, b) in o.iter_mut().zip(x) {
+            *a += g * b;
+        }
+        let o2 = &mut self.obs2[i * d * d..(i + 1) * d * d];
+        if self.diag_only {
+            for (k, xk) in x.iter().enumerate() {
+                o2[k * d + k] += g * xk * xk;
+            }
+        } else {
+            for (r, xr) in x.iter().enumerate() {
+                let gx = g * xr;
+                let row = &mut o2[r * d..r * d + r + 1];
+                for (a, xc) in row.iter_mut().zip(x) {
+                    *a += gx * xc;
+                }
+            }
+        }
+    }
+}
+
+impl Hmm {
+    /// Segment initialisation followed by Baum-Welch: the whole training recipe.
+    pub fn fit(config: HmmConfig, sequences: &[&Sequence]) -> Result<(Hmm, FitReport)> {
+        let mut hmm = Hmm::init_segment(config, sequences)?;
+        let report = hmm.train(sequences, config.max_iterations)?;
+        Ok((hmm, report))
+    }
+
+    /// Runs up to `max_iterations` Baum-Welch iterations from the current parameters (a warm
+    /// start when called on a trained model).
+    pub fn train(&mut self, sequences: &[&Sequence], max_iterations: usize) -> Result<FitReport> {
+        let dim = check_sequences(&self.config, sequences)?;
+        if dim != self.dim {
+            return Err(HmmError::DimensionMismatch {
+                expected: self.dim,
+                got: dim,
+            });
+        }
+        let frames: usize = sequences.iter().map(|s| s.len()).sum();
+        let mut ws = Workspace::new();
+        let mut stats = Stats::new(self.n_states(), self.dim);
+        stats.diag_only = self.config.covariance == CovarianceType::Diagonal;
+        let mut report = FitReport {
+            iterations: 0,
+            log_likelihood: Vec::with_capacity(max_iterations),
+            final_log_likelihood: f64::NAN,
+            converged: false,
+            decreases: 0,
+            empty_state_updates: 0,
+            repaired_states: 0,
+            log_space_fallbacks: 0,
+            frames,
+        };
+        for _ in 0..max_iterations {
+            stats.clear();
+            for s in sequences {
+                self.e_step(s, &mut ws, &mut stats, None);
+            }
+            let ll = stats.log_likelihood;
+            if !ll.is_finite() {
+                // Only reachable if a sequence is impossible under the model, which finite,
+                // validated input cannot produce; stop rather than write NaN parameters.
+                return Err(HmmError::Impossible);
+            }
+            self.m_step(&stats, &mut report)?;
+            if let Some(&prev) = report.log_likelihood.last() {
+                if ll < prev - 1e-9 * prev.abs().max(1.0) {
+                    report.decreases += 1;
+                }
+            }
+            report.log_likelihood.push(ll);
+            report.iterations += 1;
+            if let (Some(tol), [.., a, b]) =
+                (self.config.tolerance, report.log_likelihood.as_slice())
+            {
+                if (b - a) / (frames as f64) < tol {
+                    report.converged = true;
+                    break;
+                }
+            }
+        }
+        report.log_space_fallbacks = stats.fallbacks;
+        let mut total = 0.0;
+        let mut occ = vec![0.0; self.n_states()];
+        stats.clear();
+        for s in sequences {
+            total += self.e_step(s, &mut ws, &mut stats, None);
+        }
+        for (o, p) in occ.iter_mut().zip(&stats.post) {
+            *o = p / sequences.len() as f64;
+        }
+        self.occupancy = occ;
+        if let Some(&last) = report.log_likelihood.last() {
+            if total < last - 1e-9 * last.abs().max(1.0) {
+                report.decreases += 1;
+            }
+        }
+        report.final_log_likelihood = total;
+        Ok(report)
+    }
+
+    /// The M-step: plain maximum likelihood (as hmmlearn with zero priors), forbidden
+    /// transitions kept at exactly zero, then the covariance floor.
+    fn m_step(&mut self, st: &Stats, report: &mut FitReport) -> Result<()> {
+        let n = self.n_states();
+        let d = self.dim;
+        let topo = self.config.topology;
+        let min_w = self.config.min_state_weight;
+        for i in 0..n {
+            let row = &st.trans[i * n..(i + 1) * n];
+            let total: f64 = (0..n)
+                .filter(|&j| allowed(topo, n, i, j))
+                .map(|j| row[j])
+                .sum();
+            if total < min_w || !total.is_finite() {
+                continue; // keep the previous row
+            }
+            for j in 0..n {
+                self.trans[i * n + j] = if allowed(topo, n, i, j) {
+                    row[j] / total
+                } else {
+                    0.0
+                };
+            }
+        }
+        self.refresh_log_trans();
+        for k in 0..n {
+            let w = st.post[k];
+            if w < min_w || !w.is_finite() {
+                report.empty_state_updates += 1;
+                continue; // keep the previous mean and covariance
+            }
+            let obs = &st.obs[k * d..(k + 1) * d];
+            let mean: Vec<f64> = obs.iter().map(|v| v / w).collect();
+            let s2 = &st.obs2[k * d * d..(k + 1) * d * d];
+            let mut cov = vec![0.0; d * d];
+            for r in 0..d {
+                for c in 0..=r {
+                    if st.diag_only && r != c {
+                        continue;
+                    }
+                    // hmmlearn's order: S2 − obs μᵀ − μ obsᵀ + γ μ μᵀ, then / γ.
+                    let num =
+                        s2[r * d + c] - obs[r] * mean[c] - obs[c] * mean[r] + mean[r] * mean[c] * w;
+                    let v = num / w;
+                    cov[r * d + c] = v;
+                    cov[c * d + r] = v;
+                }
+            }
+            match self.config.floor {
+                CovarianceFloor::Ridge(l) => {
+                    for r in 0..d {
+                        cov[r * d + r] += l;
+                    }
+                }
+                CovarianceFloor::MinEigenvalue(_) => {
+                    cov = project_floor(cov, d, self.config.floor, self.config.covariance);
+                }
+                CovarianceFloor::None => {}
+            }
+            let (g, jitter) = Gaussian::new_repaired(mean, cov, self.config.covariance, k)?;
+            if jitter > 0.0 {
+                report.repaired_states += 1;
+            }
+            self.states[k] = g;
+        }
+        Ok(())
+    }
+}
