@@ -1,1 +1,59 @@
-//! (in progress)
+//! Transport, pacing and logging for the hoapimit real-time pipeline (paper Fig. 1).
+//!
+//! - [`messages`]: fixed-layout `#[repr(C)]` payloads for every service (documented byte by
+//!   byte in `MESSAGES.md`, so a mocap bridge in any language can publish frames).
+//! - [`transport`]: iceoryx2 services under a configurable prefix, publishers, sequence-checking
+//!   subscribers, event-driven (WaitSet) or busy-spin waiting, dead-node cleanup.
+//! - [`node`]: node bodies that run as threads or as child processes, and their supervision.
+//! - [`clock`] and [`pacing`]: injected time, a 120 Hz pacer with absolute deadlines, and
+//!   counters of late and lost frames.
+//! - [`record`]: MCAP recording (Foxglove channels, our JSON channels, bit-exact raw channels)
+//!   and a reader that replays the recorded inputs.
+//! - [`latency`]: latency statistics against the 8.33 ms frame budget.
+//!
+//! ```
+//! use pipeline::{Bus, BusConfig, Header, MocapFrame};
+//!
+//! // Every bus (and so every test) has its own prefix: /dev/shm is shared machine-wide.
+//! let bus = Bus::new(BusConfig::new(BusConfig::unique_prefix("doc")))?;
+//! let node = bus.node("example")?;
+//! let subscriber = node.subscriber::<MocapFrame>()?;
+//! let publisher = node.publisher::<MocapFrame>()?;
+//! let frame = MocapFrame::robot_joints(Header::new(1, 0, 42), [0.0; 9]);
+//! publisher.send(&frame)?;
+//! assert_eq!(subscriber.receive()?, Some(frame));
+//! assert_eq!(subscriber.total_stats().missing, 0);
+//! # Ok::<(), pipeline::Error>(())
+//! ```
+
+pub mod clock;
+mod error;
+pub mod latency;
+pub mod messages;
+pub mod node;
+pub mod pacing;
+pub mod record;
+pub mod transport;
+mod wire;
+
+pub use clock::{Clock, ManualClock, WallClock};
+pub use error::{Error, Result};
+pub use messages::{
+    AnyMessage, Decision, Event, EventKind, Header, LinkPose, Message, MocapFrame, ModelUpdate,
+    ObjectPose, RecognitionPosterior, RetargetedPose, RobotCommand, Topic, WorldState,
+};
+pub use node::{NodeHandle, NodeRegistry, NodeStatus, Supervisor, child_main};
+pub use pacing::{
+    FRAME_PERIOD_NS, FRAME_RATE_HZ, Overrun, PaceMode, PaceStats, Pacer, SeqEvent,
+    SequenceTracker, SourceStats, Stamper,
+};
+pub use transport::{
+    Bus, BusConfig, CleanupReport, Liveness, NodeContext, NodeInfo, Publisher, StopFlag,
+    Subscriber, Wake, WaitMode,
+};
+pub use wire::{FieldLayout, Wire};
+
+/// The iceoryx2 version this crate is built against, re-exported for bridges and tests.
+pub use iceoryx2;
+/// The MCAP library, re-exported for readers of our logs.
+pub use mcap;
