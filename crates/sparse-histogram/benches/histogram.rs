@@ -1,0 +1,134 @@
+//! Hot paths of the histogram crate (STYLE.md §11), each also reported as a fraction of the
+//! 120 Hz frame budget (8.33 ms, DESIGN.md).
+//!
+//! - insert: one sample into a 9-D forward-model histogram that already holds a few hundred cells;
+//! - cell-probability query on the same histogram;
+//! - goal-region probability (what one action's forward term costs);
+//! - marginalising a 10k-cell 9-D histogram to X-Y (Eq. 4).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sparse_histogram::{CellKey, Discretizer, DiscretizerBuilder, SparseHistogram};
+
+const FRAME_BUDGET_NS: f64 = 1e9 / 120.0;
+
+fn grid() -> Discretizer {
+    DiscretizerBuilder::object_state(0.01, 36, 0.1)
+        .build()
+        .expect("valid bench grid")
+}
+
+/// `n` distinct-ish cells of a box scattered around a table, seeded.
+fn states(n: usize, seed: u64) -> Vec<[f64; 9]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            [
+                rng.random_range(0.0..1.0),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(0.0..0.6),
+                rng.random_range(-3.1..3.1),
+                rng.random_range(-3.1..3.1),
+                rng.random_range(-3.1..3.1),
+                rng.random_range(0.5..1.5),
+                rng.random_range(0.5..1.5),
+                rng.random_range(0.5..1.5),
+            ]
+        })
+        .collect()
+}
+
+fn filled(g: &Discretizer, n: usize, seed: u64) -> (SparseHistogram, Vec<CellKey>) {
+    let keys: Vec<CellKey> = states(n, seed)
+        .iter()
+        .map(|s| g.cell(s).expect("in-grid state"))
+        .collect();
+    let mut h = SparseHistogram::new(g.layout());
+    for k in &keys {
+        h.add(*k, 1.0).expect("unit weight");
+    }
+    (h, keys)
+}
+
+fn bench(c: &mut Criterion) {
+    let g = grid();
+    let (h, keys) = filled(&g, 256, 1);
+
+    c.bench_function("histogram/insert (9-D, 256 cells)", |b| {
+        let mut h = h.clone();
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % keys.len();
+            h.add(black_box(keys[i]), 1.0).expect("unit weight");
+        });
+    });
+
+    c.bench_function("histogram/cell probability (9-D, 256 cells)", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % keys.len();
+            black_box(h.prob(black_box(keys[i])).expect("non-empty"))
+        });
+    });
+
+    let mut bounds = vec![None; 9];
+    bounds[2] = Some((0.2, 0.4));
+    let goal = g.region_within(&bounds).expect("valid goal");
+    c.bench_function("histogram/P(next in goal box) (9-D, 256 cells)", |b| {
+        b.iter(|| black_box(h.prob_in(black_box(&goal)).expect("non-empty")));
+    });
+
+    let (big, _) = filled(&g, 10_000, 2);
+    assert!(
+        big.len() > 9_900,
+        "bench needs ~10k occupied cells, got {}",
+        big.len()
+    );
+    c.bench_function("histogram/marginalise 10k-cell 9-D to X-Y (Eq. 4)", |b| {
+        b.iter(|| black_box(big.marginalize(black_box(&[0, 1])).expect("valid dims")));
+    });
+}
+
+/// Mean time of `f` over about 0.2 s, printed against the frame budget.
+#[allow(clippy::disallowed_methods)] // Benchmarks may read the wall clock (clippy.toml).
+fn budget(name: &str, mut f: impl FnMut()) {
+    let start = std::time::Instant::now();
+    let mut n = 0u64;
+    while start.elapsed() < Duration::from_millis(200) {
+        for _ in 0..64 {
+            f();
+        }
+        n += 64;
+    }
+    let ns = start.elapsed().as_nanos() as f64 / n as f64;
+    println!(
+        "frame budget: {name:<48} {ns:>12.1} ns = {:.5} % of 8.33 ms",
+        100.0 * ns / FRAME_BUDGET_NS
+    );
+}
+
+fn report_budget(_: &mut Criterion) {
+    let g = grid();
+    let (h, keys) = filled(&g, 256, 1);
+    let mut hm = h.clone();
+    let mut i = 0;
+    budget("histogram insert", || {
+        i = (i + 1) % keys.len();
+        hm.add(black_box(keys[i]), 1.0).expect("unit weight");
+    });
+    budget("histogram cell probability", || {
+        i = (i + 1) % keys.len();
+        black_box(h.prob(keys[i]).expect("non-empty"));
+    });
+    let (big, _) = filled(&g, 10_000, 2);
+    budget("marginalise 10k-cell 9-D histogram to X-Y", || {
+        black_box(big.marginalize(&[0, 1]).expect("valid dims"));
+    });
+}
+
+criterion_group!(benches, bench, report_budget);
+criterion_main!(benches);

@@ -1,0 +1,274 @@
+//! Sets of grid cells: goals are regions, not points (DESIGN.md "States are regions").
+
+use std::collections::BTreeSet;
+
+use serde::{Deserialize, Serialize};
+
+use crate::discretizer::{CellKey, Layout};
+use crate::{Error, Result};
+
+/// A set of cells on one grid: either a box of index intervals (any dimension may be left
+/// unconstrained, angular intervals may wrap) or an explicit cell set.
+///
+/// Membership is a handful of shifts and compares per constrained dimension, so summing a
+/// histogram over a region ([`SparseHistogram::mass_in`](crate::SparseHistogram::mass_in)) costs
+/// one pass over the histogram's occupied cells, however many cells the region spans.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RegionRepr", into = "RegionRepr")]
+pub struct Region {
+    layout: Layout,
+    kind: Kind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Kind {
+    /// `bounds` as given (clamped), `tests` the compiled raw-field checks.
+    Box {
+        bounds: Vec<Option<(i64, i64)>>,
+        tests: Vec<RawTest>,
+    },
+    Cells(BTreeSet<CellKey>),
+}
+
+/// One constrained dimension in raw field units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RawTest {
+    shift: u8,
+    mask: u128,
+    lo: u128,
+    hi: u128,
+    /// `lo > hi` on the circle: the interval runs through the wrap point.
+    wrapped: bool,
+}
+
+impl Region {
+    /// Every cell of the grid.
+    #[must_use]
+    pub fn everything(layout: &Layout) -> Self {
+        Self {
+            layout: layout.clone(),
+            kind: Kind::Box {
+                bounds: vec![None; layout.dims()],
+                tests: Vec::new(),
+            },
+        }
+    }
+
+    /// The box of cells whose index in dimension `d` lies in `bounds[d] = (min, max)`
+    /// (inclusive; `None` = unconstrained). On angular dimensions the interval is taken on the
+    /// circle (an interval covering every bin constrains nothing); linear intervals are clipped
+    /// to what keys can hold.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`], or [`Error::InvalidDims`] if a linear `min > max`.
+    pub fn cell_box(layout: &Layout, bounds: &[Option<(i64, i64)>]) -> Result<Self> {
+        layout.check_dims(bounds.len())?;
+        let mut tests = Vec::new();
+        let mut kept = Vec::with_capacity(bounds.len());
+        for (dim, (f, b)) in layout.fields().iter().zip(bounds).enumerate() {
+            let Some((lo, hi)) = *b else {
+                kept.push(None);
+                continue;
+            };
+            if f.wrap > 0 {
+                let n = i64::from(f.wrap);
+                // `lo > hi` is read as running through the wrap point; an interval covering
+                // every bin constrains nothing.
+                if lo <= hi && hi - lo + 1 >= n {
+                    kept.push(None);
+                    continue;
+                }
+                let (rl, rh) = (lo.rem_euclid(n) as u128, hi.rem_euclid(n) as u128);
+                tests.push(RawTest {
+                    shift: f.shift,
+                    mask: f.mask(),
+                    lo: rl,
+                    hi: rh,
+                    wrapped: rl > rh,
+                });
+                kept.push(Some((lo, hi)));
+            } else {
+                if lo > hi {
+                    return Err(Error::InvalidDims {
+                        dims: vec![dim],
+                        reason: "region lower bound above upper bound",
+                    });
+                }
+                let (min, max) = (i64::from(f.min), f.max());
+                if hi < min || lo > max {
+                    return Ok(Self::cells(layout, std::iter::empty()));
+                }
+                let (lo, hi) = (lo.max(min), hi.min(max));
+                tests.push(RawTest {
+                    shift: f.shift,
+                    mask: f.mask(),
+                    lo: (lo - min) as u128,
+                    hi: (hi - min) as u128,
+                    wrapped: false,
+                });
+                kept.push(Some((lo, hi)));
+            }
+        }
+        Ok(Self {
+            layout: layout.clone(),
+            kind: Kind::Box {
+                bounds: kept,
+                tests,
+            },
+        })
+    }
+
+    /// An explicit set of cells (e.g. the cells a goal was captured in).
+    #[must_use]
+    pub fn cells(layout: &Layout, cells: impl IntoIterator<Item = CellKey>) -> Self {
+        Self {
+            layout: layout.clone(),
+            kind: Kind::Cells(cells.into_iter().collect()),
+        }
+    }
+
+    /// The grid this region lives on.
+    #[must_use]
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Whether `key` is in the region.
+    #[inline]
+    #[must_use]
+    pub fn contains(&self, key: CellKey) -> bool {
+        match &self.kind {
+            Kind::Box { tests, .. } => tests.iter().all(|t| {
+                let r = (key.0 >> t.shift) & t.mask;
+                if t.wrapped {
+                    r >= t.lo || r <= t.hi
+                } else {
+                    r >= t.lo && r <= t.hi
+                }
+            }),
+            Kind::Cells(set) => set.contains(&key),
+        }
+    }
+
+    /// The explicit cell set, if this region is one.
+    #[must_use]
+    pub fn as_cells(&self) -> Option<&BTreeSet<CellKey>> {
+        match &self.kind {
+            Kind::Cells(set) => Some(set),
+            Kind::Box { .. } => None,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+enum RegionRepr {
+    Box {
+        layout: Layout,
+        bounds: Vec<Option<(i64, i64)>>,
+    },
+    Cells {
+        layout: Layout,
+        cells: Vec<CellKey>,
+    },
+}
+
+impl From<Region> for RegionRepr {
+    fn from(r: Region) -> Self {
+        match r.kind {
+            Kind::Box { bounds, .. } => Self::Box {
+                layout: r.layout,
+                bounds,
+            },
+            Kind::Cells(set) => Self::Cells {
+                layout: r.layout,
+                cells: set.into_iter().collect(),
+            },
+        }
+    }
+}
+
+impl TryFrom<RegionRepr> for Region {
+    type Error = Error;
+
+    fn try_from(r: RegionRepr) -> Result<Self> {
+        match r {
+            RegionRepr::Box { layout, bounds } => Self::cell_box(&layout, &bounds),
+            RegionRepr::Cells { layout, cells } => {
+                if let Some(bad) = cells.iter().find(|k| !layout.fits(**k)) {
+                    return Err(Error::Corrupt {
+                        what: format!("region cell {:#x} does not fit its layout", bad.0),
+                    });
+                }
+                Ok(Self::cells(&layout, cells))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Discretizer;
+
+    fn grid() -> Discretizer {
+        Discretizer::builder()
+            .linear("X", 0.0, 1.0)
+            .angular("θ", 8)
+            .build()
+            .unwrap()
+    }
+
+    #[test]
+    fn box_bounds_are_inclusive() {
+        let g = grid();
+        let r = Region::cell_box(g.layout(), &[Some((2, 4)), None]).unwrap();
+        for x in [1.5, 2.0, 4.9, 5.0] {
+            let inside = (2.0..5.0).contains(&x);
+            assert_eq!(r.contains(g.cell(&[x, 1.0]).unwrap()), inside, "x = {x}");
+        }
+    }
+
+    #[test]
+    fn angular_intervals_wrap_through_pi() {
+        let g = grid();
+        let l = g.layout();
+        // Bins 7, 0 (both sides of the ±π seam).
+        let r = Region::cell_box(l, &[None, Some((7, 8))]).unwrap();
+        let has = |bin: i64| r.contains(l.encode(&[0, bin]).unwrap());
+        assert!(has(7) && has(0) && !has(1) && !has(6));
+        // Spanning the whole circle constrains nothing.
+        let all = Region::cell_box(l, &[None, Some((0, 7))]).unwrap();
+        assert!((0..8).all(|b| all.contains(l.encode(&[0, b]).unwrap())));
+    }
+
+    #[test]
+    fn region_within_maps_continuous_bounds() {
+        let g = grid();
+        let r = g.region_within(&[Some((1.5, 3.2)), None]).unwrap();
+        assert!(r.contains(g.cell(&[1.0, 0.0]).unwrap()));
+        assert!(r.contains(g.cell(&[3.9, 0.0]).unwrap()));
+        assert!(!r.contains(g.cell(&[4.0, 0.0]).unwrap()));
+        assert!(g.region_within(&[Some((3.0, 1.0)), None]).is_err());
+    }
+
+    #[test]
+    fn disjoint_linear_box_is_empty() {
+        let g = Discretizer::builder()
+            .linear_in("X", 0.0, 1.0, 0.0, 3.0)
+            .build()
+            .unwrap();
+        let r = Region::cell_box(g.layout(), &[Some((10, 12))]).unwrap();
+        assert!((0..4).all(|i| !r.contains(g.layout().encode(&[i]).unwrap())));
+    }
+
+    #[test]
+    fn serde_round_trip() {
+        let g = grid();
+        let r = g.region_around(&[3.0, 0.0], &[Some(1), Some(2)]).unwrap();
+        let back: Region = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert_eq!(back, r);
+        let c = Region::cells(g.layout(), [g.cell(&[0.0, 0.0]).unwrap()]);
+        let back: Region = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+    }
+}
