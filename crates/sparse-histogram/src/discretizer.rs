@@ -369,7 +369,6 @@ pub struct Discretizer {
 
 impl Discretizer {
     /// Start configuring a grid.
-    #[must_use]
     pub fn builder() -> DiscretizerBuilder {
         DiscretizerBuilder::default()
     }
@@ -790,8 +789,7 @@ impl DiscretizerBuilder {
         }
         let fixed: u32 = fields.iter().map(|f| u32::from(f.0)).sum();
         let open = fields.iter().filter(|f| f.0 == 0).count() as u32;
-        if open > 0 {
-            let share = 128u32.saturating_sub(fixed) / open;
+        if let Some(share) = 128u32.saturating_sub(fixed).checked_div(open) {
             if share == 0 {
                 return Err(Error::KeyTooWide { bits: fixed + open });
             }
