@@ -1,0 +1,239 @@
+//! The streaming retargeter of the 120 Hz loop: one teacher frame in, one robot target out.
+
+use crate::bvh::{Bvh, Skeleton, check_frame};
+use crate::dof::{DofMask, JointLimits, Joints, NUM_DOF};
+use crate::error::{Error, Result};
+use crate::extract::{Extractor, unwrap_near};
+use crate::linear_map::LinearMap;
+use crate::mapping::MappingConfig;
+
+/// One frame from a teacher: raw skeleton channels (BVH file or live mocap stream) or joint
+/// angles already in robot DOF order (the simulated teacher). Both go through the same
+/// continuity, linear map, NaN check and clamp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TeacherFrame<'a> {
+    /// One motion row of the bound skeleton, in file units (degrees, length units).
+    Skeleton(&'a [f64]),
+    /// Joint angles in [`crate::Dof`] order, radians, robot conventions.
+    Joints(&'a Joints),
+}
+
+/// The retargeted robot target of one frame.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RetargetedPose {
+    /// 0-based index of the frame in the stream (counts every [`Retargeter::step`] call).
+    pub frame: u64,
+    /// Robot joint targets, radians, within the joint limits.
+    pub q: Joints,
+    /// The linear map's output before clamping.
+    pub unclamped: Joints,
+    /// The teacher's angles before the linear map (extracted from the skeleton, or as given),
+    /// unwrapped against the previous frame: the `human` side of a calibration pair.
+    pub human: Joints,
+    /// DOF whose target was clamped to a limit.
+    pub clamped: DofMask,
+    /// Shoulder DOF (pitch and twist) that the gimbal band held for continuity.
+    pub near_singular: DofMask,
+}
+
+/// Teacher frames → robot targets: extraction (for skeleton frames), unwrapping against the
+/// previous frame, the linear map, a finiteness check and the joint-limit clamp.
+///
+/// Allocation-free per frame. A frame that fails ([`Error::FrameLength`],
+/// [`Error::NonFiniteInput`], ...) leaves the continuity state unchanged, so the caller may
+/// skip it (or hold the previous target) and go on.
+#[derive(Debug, Clone)]
+pub struct Retargeter {
+    extractor: Option<Extractor>,
+    map: LinearMap,
+    limits: JointLimits,
+    prev: Option<Joints>,
+    frame: u64,
+}
+
+impl Retargeter {
+    /// A retargeter for teachers that already emit robot-DOF angles (the simulated teacher);
+    /// [`TeacherFrame::Skeleton`] frames are refused with [`Error::NoSkeleton`].
+    #[must_use]
+    pub fn joint_space(map: LinearMap, limits: JointLimits) -> Self {
+        Self {
+            extractor: None,
+            map,
+            limits,
+            prev: None,
+            frame: 0,
+        }
+    }
+
+    /// A retargeter for `skeleton` (e.g. `bvh.skeleton()`) with the joints, axes, linear map,
+    /// limits and gimbal band of `config`.
+    ///
+    /// # Errors
+    /// [`Error::UnknownJoint`], [`Error::NotDescendant`] or [`Error::Config`] when `config`
+    /// does not fit the skeleton.
+    pub fn for_skeleton(skeleton: &Skeleton, config: &MappingConfig) -> Result<Self> {
+        let extractor = Extractor::new(
+            skeleton,
+            config.axes()?,
+            &config.waist,
+            &config.left_arm,
+            &config.right_arm,
+            config.gimbal_band()?,
+        )?;
+        Ok(Self {
+            extractor: Some(extractor),
+            map: config.linear_map,
+            limits: config.limits(),
+            prev: None,
+            frame: 0,
+        })
+    }
+
+    /// Retarget one frame.
+    ///
+    /// # Errors
+    /// [`Error::FrameLength`] or [`Error::NonFiniteInput`] for a bad frame,
+    /// [`Error::NoSkeleton`] for skeleton channels without a bound skeleton,
+    /// [`Error::NonFiniteOutput`] if the linear map overflows.
+    pub fn step(&mut self, frame: TeacherFrame<'_>) -> Result<RetargetedPose> {
+        let index = self.frame;
+        self.frame += 1;
+        let mut human = [0.0; NUM_DOF];
+        let mut near_singular = DofMask::EMPTY;
+        match frame {
+            TeacherFrame::Skeleton(channels) => {
+                let ex = self
+                    .extractor
+                    .as_mut()
+                    .ok_or(Error::NoSkeleton { frame: index })?;
+                check_frame(channels, ex.num_channels(), index)?;
+                near_singular = ex.extract(channels, self.prev.as_ref(), &mut human);
+            }
+            TeacherFrame::Joints(q) => {
+                check_frame(q, NUM_DOF, index)?;
+                human = *q;
+                if let Some(p) = &self.prev {
+                    for i in 0..NUM_DOF {
+                        human[i] = unwrap_near(human[i], p[i]);
+                    }
+                }
+            }
+        }
+        let unclamped = self.map.apply(&human);
+        if let Some(dof) = unclamped.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteOutput { frame: index, dof });
+        }
+        let mut q = unclamped;
+        let clamped = self.limits.clamp(&mut q);
+        self.prev = Some(human);
+        Ok(RetargetedPose {
+            frame: index,
+            q,
+            unclamped,
+            human,
+            clamped,
+            near_singular,
+        })
+    }
+
+    /// Retarget every frame of a clip from a fresh state (calls [`Self::reset`] first).
+    ///
+    /// # Errors
+    /// As [`Self::step`]; the clip must use the bound skeleton's channel layout.
+    pub fn retarget_clip(&mut self, bvh: &Bvh) -> Result<Vec<RetargetedPose>> {
+        self.reset();
+        bvh.frames()
+            .map(|f| self.step(TeacherFrame::Skeleton(f)))
+            .collect()
+    }
+
+    /// Forget the previous frame and restart the frame count (a new clip or stream).
+    pub fn reset(&mut self) {
+        self.prev = None;
+        self.frame = 0;
+    }
+
+    /// Frames stepped since construction or the last [`Self::reset`].
+    #[must_use]
+    pub fn frames_seen(&self) -> u64 {
+        self.frame
+    }
+
+    /// Replace the linear map (e.g. after a calibration fit); the continuity state is kept.
+    pub fn set_map(&mut self, map: LinearMap) {
+        self.map = map;
+    }
+
+    /// The linear map.
+    #[must_use]
+    pub fn map(&self) -> &LinearMap {
+        &self.map
+    }
+
+    /// The joint limits.
+    #[must_use]
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
+    }
+
+    /// The skeleton binding, if any.
+    #[must_use]
+    pub fn extractor(&self) -> Option<&Extractor> {
+        self.extractor.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn joint_space_frames_are_mapped_clamped_and_checked() {
+        let mut r = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
+        let mut q = [0.0; NUM_DOF];
+        q[1] = 1.0;
+        q[4] = 0.5; // elbow beyond its upper limit
+        let p = r.step(TeacherFrame::Joints(&q)).unwrap();
+        assert_eq!(p.frame, 0);
+        assert_eq!(p.q[1], 1.0);
+        assert_eq!(p.q[4], 0.01745);
+        assert_eq!(p.unclamped[4], 0.5);
+        assert_eq!(p.clamped.iter().collect::<Vec<_>>(), vec![4]);
+
+        let mut bad = q;
+        bad[7] = f64::NAN;
+        let e = r.step(TeacherFrame::Joints(&bad)).unwrap_err();
+        assert!(matches!(
+            e,
+            Error::NonFiniteInput {
+                frame: 1,
+                index: 7,
+                ..
+            }
+        ));
+        assert!(matches!(
+            r.step(TeacherFrame::Skeleton(&[0.0; 96])),
+            Err(Error::NoSkeleton { frame: 2 })
+        ));
+        // The failed frames did not disturb continuity: an angle just past π is unwrapped
+        // against the last good frame.
+        let mut near = q;
+        near[3] = 3.1;
+        r.step(TeacherFrame::Joints(&near)).unwrap();
+        near[3] = -3.1;
+        let p = r.step(TeacherFrame::Joints(&near)).unwrap();
+        assert_relative_eq!(p.human[3], std::f64::consts::TAU - 3.1, epsilon = 1e-12);
+        assert_eq!(p.frame, 4);
+        r.reset();
+        assert_eq!(r.frames_seen(), 0);
+    }
+
+    #[test]
+    fn overflowing_map_is_an_error_not_an_infinity() {
+        let m = LinearMap::diagonal([1e308; NUM_DOF], [0.0; NUM_DOF]).unwrap();
+        let mut r = Retargeter::joint_space(m, JointLimits::HOAP2);
+        let e = r.step(TeacherFrame::Joints(&[10.0; NUM_DOF])).unwrap_err();
+        assert!(matches!(e, Error::NonFiniteOutput { frame: 0, dof: 0 }));
+    }
+}
