@@ -162,10 +162,10 @@ impl HmmConfig {
         if !(self.init_ridge.is_finite() && self.init_ridge >= 0.0) {
             return bad("init_ridge", "must be finite and ≥ 0");
         }
-        if let Some(t) = self.tolerance {
-            if !(t.is_finite() && t > 0.0) {
-                return bad("tolerance", "must be finite and > 0");
-            }
+        if let Some(t) = self.tolerance
+            && !(t.is_finite() && t > 0.0)
+        {
+            return bad("tolerance", "must be finite and > 0");
         }
         if self.min_sequence_len == 0 {
             return bad("min_sequence_len", "must be at least 1");

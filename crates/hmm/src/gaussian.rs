@@ -112,8 +112,12 @@ impl Gaussian {
         state: usize,
     ) -> Result<(Self, f64)> {
         let d = mean.len();
-        let scale = (0..d).map(|i| cov[i * d + i].abs()).sum::<f64>() / d as f64;
-        let mut jitter = 1e-10 * scale.max(1e-300);
+        // Start from 1e-10 of the mean variance; if the variance collapsed to zero (a state fed
+        // a single frame), from 1e-12 of the mean's square, and never below 1e-150, so the
+        // Mahalanobis term of any sane frame stays far from overflow.
+        let var = (0..d).map(|i| cov[i * d + i].abs()).sum::<f64>() / d as f64;
+        let mag = mean.iter().map(|m| m * m).sum::<f64>() / d as f64;
+        let mut jitter = (1e-10 * var).max(1e-12 * mag).max(1e-150);
         let mut added = 0.0;
         for _ in 0..40 {
             match Gaussian::new(mean.clone(), cov.clone(), kind, state) {

@@ -264,13 +264,13 @@ impl GestureDatabase {
 
     /// Adds a demonstration: creates a new action or assigns and retrains (§II-A).
     pub fn observe(&mut self, seq: Sequence) -> Result<Assignment> {
-        if let Some(d) = self.dim() {
-            if seq.dim() != d {
-                return Err(HmmError::DimensionMismatch {
-                    expected: d,
-                    got: seq.dim(),
-                });
-            }
+        if let Some(d) = self.dim()
+            && seq.dim() != d
+        {
+            return Err(HmmError::DimensionMismatch {
+                expected: d,
+                got: seq.dim(),
+            });
         }
         if seq.len() < self.config.hmm.min_sequence_len() {
             return Err(HmmError::SequenceTooShort {
@@ -310,10 +310,10 @@ impl GestureDatabase {
                     .ok_or(HmmError::UnknownAction(id))?;
                 let mut seqs = action.sequences.clone();
                 seqs.push(seq);
-                if let Some(k) = cap {
-                    if seqs.len() > k {
-                        seqs.drain(..seqs.len() - k);
-                    }
+                if let Some(k) = cap
+                    && seqs.len() > k
+                {
+                    seqs.drain(..seqs.len() - k);
                 }
                 let refs: Vec<&Sequence> = seqs.iter().collect();
                 // Train on a copy so that a failure leaves the action as it was.

@@ -47,6 +47,11 @@
 //! # Ok::<(), hmm::HmmError>(())
 //! ```
 #![warn(missing_docs)]
+// Index loops mirror the subscripts of the equations (α_t(j) = Σ_i α_{t−1}(i) a_ij …) and
+// often index several arrays with the same i, j; iterator chains would hide the math.
+#![allow(clippy::needless_range_loop)]
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod config;
 pub mod dataset;

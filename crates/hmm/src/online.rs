@@ -10,23 +10,29 @@ use crate::{Gaussian, Hmm, HmmError, Result};
 struct Slot {
     id: ActionId,
     n: usize,
-    trans: Vec<f64>,
+    log_trans: Vec<f64>,
     states: Vec<Gaussian>,
-    /// Forward variables scaled so that their maximum is 1: α_t(j) = p_j · e^{log_scale}.
-    p: Vec<f64>,
-    pred: Vec<f64>,
-    lb: Vec<f64>,
+    /// ln α_t(j) − log_scale, shifted so that its maximum is 0 (−∞ for unreachable states).
+    la: Vec<f64>,
     log_scale: f64,
     log_likelihood: f64,
+}
+
+/// ln(e^a + e^b) for a ≥ b, skipping the transcendental calls when e^(b−a) is below 1e-16
+/// of the result (the exact value then rounds to a + e^(b−a), itself below one part in 1e16).
+#[inline]
+fn log_add_sorted(hi: f64, lo: f64) -> f64 {
+    let d = lo - hi;
+    if d < -37.0 { hi } else { hi + d.exp().ln_1p() }
 }
 
 /// An incremental forward filter over every model of a database, fed one frame at a time.
 ///
 /// Each frame costs one Gaussian evaluation per *reachable* state per model and no
-/// allocation: all buffers are sized when the recogniser is built. The forward variables are
-/// kept scaled to a maximum of 1 with the scale in log space, and the emission shift is taken
-/// over reachable states only, so a motion that no model explains cannot underflow the filter
-/// (the failure of a plainly scaled forward pass).
+/// allocation: all buffers are sized when the recogniser is built. The forward variables
+/// are kept in log space, shifted so that their maximum is zero, so the filter is exact
+/// however badly a model explains the motion: a probability-space filter would lose a state
+/// whose mass fell below 1e-308 of the others even when a later frame makes it dominant.
 #[derive(Debug, Clone)]
 pub struct OnlineRecognizer {
     dim: usize,
@@ -59,11 +65,9 @@ impl OnlineRecognizer {
             slots.push(Slot {
                 id,
                 n,
-                trans: h.transmat().to_vec(),
+                log_trans: h.log_trans.clone(),
                 states: h.states().to_vec(),
-                p: vec![0.0; n],
-                pred: vec![0.0; n],
-                lb: vec![0.0; n],
+                la: vec![f64::NEG_INFINITY; n],
                 log_scale: 0.0,
                 log_likelihood: 0.0,
             });
@@ -108,7 +112,7 @@ impl OnlineRecognizer {
     /// Starts a new observation sequence (e.g. at a segment start).
     pub fn reset(&mut self) {
         for s in &mut self.slots {
-            s.p.iter_mut().for_each(|v| *v = 0.0);
+            s.la.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
             s.log_scale = 0.0;
             s.log_likelihood = 0.0;
         }
@@ -131,44 +135,43 @@ impl OnlineRecognizer {
         for (k, s) in self.slots.iter_mut().enumerate() {
             let n = s.n;
             if first {
-                s.pred.iter_mut().for_each(|v| *v = 0.0);
-                s.pred[0] = 1.0;
+                s.la[0] = s.states[0].log_density(frame, &mut self.scratch);
             } else {
-                for j in 0..n {
-                    let mut acc = 0.0;
-                    for i in j.saturating_sub(2)..=j {
-                        acc += s.p[i] * s.trans[i * n + j];
+                // Descending j: la[j] reads la[j−2..=j] before they are overwritten.
+                for j in (0..n).rev() {
+                    let j: usize = j;
+                    let mut hi = f64::NEG_INFINITY;
+                    let mut terms = [f64::NEG_INFINITY; 3];
+                    for (slot, i) in (j.saturating_sub(2)..=j).enumerate() {
+                        let v = s.la[i] + s.log_trans[i * n + j];
+                        terms[slot] = v;
+                        hi = hi.max(v);
                     }
-                    s.pred[j] = acc;
+                    if hi == f64::NEG_INFINITY {
+                        s.la[j] = hi;
+                        continue;
+                    }
+                    let mut acc = hi;
+                    let mut used_hi = false;
+                    for &v in &terms {
+                        if v == hi && !used_hi {
+                            used_hi = true;
+                        } else if v != f64::NEG_INFINITY {
+                            acc = log_add_sorted(acc, v);
+                        }
+                    }
+                    s.la[j] = acc + s.states[j].log_density(frame, &mut self.scratch);
                 }
             }
-            let mut m = f64::NEG_INFINITY;
-            for j in 0..n {
-                if s.pred[j] > 0.0 {
-                    let l = s.states[j].log_density(frame, &mut self.scratch);
-                    s.lb[j] = l;
-                    if l > m {
-                        m = l;
-                    }
+            let m = s.la.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if m.is_finite() {
+                let mut sum = 0.0f64;
+                for v in s.la.iter_mut() {
+                    *v -= m;
+                    sum += v.exp();
                 }
-            }
-            let mut c = 0.0;
-            let mut vmax = 0.0f64;
-            for j in 0..n {
-                let v = if s.pred[j] > 0.0 {
-                    s.pred[j] * (s.lb[j] - m).exp()
-                } else {
-                    0.0
-                };
-                s.p[j] = v;
-                c += v;
-                vmax = vmax.max(v);
-            }
-            if c > 0.0 && c.is_finite() && m.is_finite() {
-                s.log_likelihood = s.log_scale + m + c.ln();
-                s.log_scale += m + vmax.ln();
-                // Divide rather than multiply by 1/vmax: vmax may be subnormal.
-                s.p.iter_mut().for_each(|v| *v /= vmax);
+                s.log_scale += m;
+                s.log_likelihood = s.log_scale + sum.ln();
             } else {
                 s.log_likelihood = f64::NEG_INFINITY;
             }
@@ -241,5 +244,106 @@ impl OnlineRecognizer {
     /// Whether there are no models.
     pub fn is_empty(&self) -> bool {
         self.slots.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{HmmConfig, Sequence};
+
+    fn wave(phase: f64, len: usize) -> Sequence {
+        let frames: Vec<[f64; 2]> = (0..len)
+            .map(|t| {
+                let x = t as f64 / len as f64;
+                [(x * 3.0 + phase).sin(), (x * 2.0 - phase).cos()]
+            })
+            .collect();
+        Sequence::from_frames(&frames).unwrap()
+    }
+
+    #[test]
+    fn every_prefix_matches_the_batch_forward_pass() {
+        let cfg = HmmConfig::builder().n_states(5).build().unwrap();
+        let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 60), &wave(0.05, 70)]).unwrap();
+        let (b, _) = Hmm::fit(cfg, &[&wave(1.5, 60)]).unwrap();
+        let mut rec = OnlineRecognizer::new([(7, &a), (9, &b)]).unwrap();
+        let probe = wave(0.02, 50);
+        for t in 0..probe.len() {
+            rec.push(probe.frame(t)).unwrap();
+            let prefix = Sequence::from_flat(2, probe.as_flat()[..(t + 1) * 2].to_vec()).unwrap();
+            for (k, h) in [&a, &b].iter().enumerate() {
+                let batch = h.log_likelihood(&prefix).unwrap();
+                let online = rec.log_likelihoods()[k];
+                assert!(
+                    (online - batch).abs() <= 1e-9 * batch.abs().max(1.0),
+                    "t {t} model {k}: {online} vs {batch}"
+                );
+            }
+            let s: f64 = rec.posterior().iter().sum();
+            assert!((s - 1.0).abs() < 1e-12);
+        }
+        assert_eq!(rec.best().map(|b| b.0), Some(7));
+        assert_eq!(rec.ids(), &[7, 9]);
+    }
+
+    #[test]
+    fn a_motion_no_model_explains_stays_finite() {
+        let cfg = HmmConfig::builder().n_states(5).build().unwrap();
+        let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 60)]).unwrap();
+        let mut rec = OnlineRecognizer::new([(0, &a)]).unwrap();
+        for t in 0..200 {
+            let far = [50.0 + t as f64, -80.0];
+            rec.push(&far).unwrap();
+            assert!(rec.log_likelihoods()[0].is_finite());
+        }
+        let batch = a
+            .log_likelihood(
+                &Sequence::from_frames(
+                    &(0..200)
+                        .map(|t| [50.0 + t as f64, -80.0])
+                        .collect::<Vec<_>>(),
+                )
+                .unwrap(),
+            )
+            .unwrap();
+        assert!((rec.log_likelihoods()[0] - batch).abs() <= 1e-9 * batch.abs());
+    }
+
+    #[test]
+    fn bad_frames_are_rejected_without_changing_state() {
+        let cfg = HmmConfig::builder().n_states(3).build().unwrap();
+        let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 30)]).unwrap();
+        let mut rec = OnlineRecognizer::new([(0, &a)]).unwrap();
+        rec.push(&[0.0, 1.0]).unwrap();
+        let before = rec.log_likelihoods().to_vec();
+        assert!(matches!(
+            rec.push(&[f64::NAN, 0.0]),
+            Err(HmmError::NonFiniteValue { .. })
+        ));
+        assert!(matches!(
+            rec.push(&[0.0]),
+            Err(HmmError::DimensionMismatch { .. })
+        ));
+        assert_eq!(rec.log_likelihoods(), &before[..]);
+        assert_eq!(rec.frames(), 1);
+        rec.reset();
+        assert_eq!(rec.frames(), 0);
+    }
+
+    #[test]
+    fn prior_weights_shift_the_posterior() {
+        let cfg = HmmConfig::builder().n_states(3).build().unwrap();
+        let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 30)]).unwrap();
+        let rec = OnlineRecognizer::new([(0, &a), (1, &a)]).unwrap();
+        let mut rec = rec.with_prior(&[3.0, 1.0]).unwrap();
+        rec.push(&[0.0, 1.0]).unwrap();
+        assert!((rec.posterior()[0] - 0.75).abs() < 1e-12);
+        assert!(
+            OnlineRecognizer::new([(0, &a)])
+                .unwrap()
+                .with_prior(&[0.0])
+                .is_err()
+        );
     }
 }

@@ -51,3 +51,29 @@ impl Hmm {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{Hmm, HmmConfig};
+
+    #[test]
+    fn dwell_times_follow_the_self_transitions() {
+        let cfg = HmmConfig::builder().n_states(3).build().unwrap();
+        let trans = vec![
+            vec![0.75, 0.25, 0.0],
+            vec![0.0, 0.5, 0.5],
+            vec![0.0, 0.0, 1.0],
+        ];
+        let means = vec![vec![0.0], vec![1.0], vec![2.0]];
+        let covs = vec![vec![1.0]; 3];
+        let mut h = Hmm::from_parameters(cfg, &trans, &means, &covs).unwrap();
+        h.occupancy = vec![4.0, 2.0, 6.0];
+        let plan = h.replay_plan(120.0).unwrap();
+        assert_eq!(plan.waypoints, means);
+        assert!((plan.durations_s[0] - 4.0 / 120.0).abs() < 1e-15);
+        assert!((plan.durations_s[1] - 2.0 / 120.0).abs() < 1e-15);
+        assert!((plan.durations_s[2] - 6.0 / 120.0).abs() < 1e-15);
+        assert!(h.replay_plan(0.0).is_err());
+        assert!(h.replay_plan(f64::NAN).is_err());
+    }
+}

@@ -51,7 +51,7 @@ impl Sequence {
                 reason: "observation dimension must be at least 1".into(),
             });
         }
-        if data.len() % dim != 0 {
+        if !data.len().is_multiple_of(dim) {
             return Err(HmmError::DimensionMismatch {
                 expected: dim,
                 got: data.len() % dim,

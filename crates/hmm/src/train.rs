@@ -153,20 +153,19 @@ impl Hmm {
                 return Err(HmmError::Impossible);
             }
             self.m_step(&stats, &mut report)?;
-            if let Some(&prev) = report.log_likelihood.last() {
-                if ll < prev - 1e-9 * prev.abs().max(1.0) {
-                    report.decreases += 1;
-                }
+            if let Some(&prev) = report.log_likelihood.last()
+                && ll < prev - 1e-9 * prev.abs().max(1.0)
+            {
+                report.decreases += 1;
             }
             report.log_likelihood.push(ll);
             report.iterations += 1;
             if let (Some(tol), [.., a, b]) =
                 (self.config.tolerance, report.log_likelihood.as_slice())
+                && (b - a) / (frames as f64) < tol
             {
-                if (b - a) / (frames as f64) < tol {
-                    report.converged = true;
-                    break;
-                }
+                report.converged = true;
+                break;
             }
         }
         report.log_space_fallbacks = stats.fallbacks;
@@ -180,10 +179,10 @@ impl Hmm {
             *o = p / sequences.len() as f64;
         }
         self.occupancy = occ;
-        if let Some(&last) = report.log_likelihood.last() {
-            if total < last - 1e-9 * last.abs().max(1.0) {
-                report.decreases += 1;
-            }
+        if let Some(&last) = report.log_likelihood.last()
+            && total < last - 1e-9 * last.abs().max(1.0)
+        {
+            report.decreases += 1;
         }
         report.final_log_likelihood = total;
         Ok(report)
