@@ -80,7 +80,7 @@ impl Channel {
 }
 
 /// One joint of the hierarchy.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
     name: String,
     parent: Option<usize>,
@@ -130,11 +130,10 @@ impl Joint {
 }
 
 /// The HIERARCHY section: joints in declaration order (= channel order of a motion row).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Skeleton {
     joints: Vec<Joint>,
     num_channels: usize,
-    #[serde(skip)]
     by_name: HashMap<String, usize>,
 }
 
@@ -179,10 +178,7 @@ impl Skeleton {
     /// The index of the joint called `name`.
     #[must_use]
     pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.by_name.get(name).copied().or_else(|| {
-            // A deserialized skeleton has no name index.
-            self.joints.iter().position(|j| j.name == name)
-        })
+        self.by_name.get(name).copied()
     }
 
     /// Whether `ancestor` lies on the path from `joint` to the root (a joint is its own
@@ -369,7 +365,7 @@ impl Default for ParseLimits {
 }
 
 /// A parsed BVH file: the skeleton, the frame time and the motion rows.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Bvh {
     skeleton: Skeleton,
     frame_time: f64,
@@ -845,10 +841,58 @@ impl<'a> Parser<'a, '_> {
     }
 }
 
+/// Exact fast path for plain decimals (`-12.3456`, the whole of a CMU motion block):
+/// a mantissa below 2⁵³ and at most 22 fraction digits make `m / 10ᵏ` one correctly
+/// rounded IEEE division of two exact values, i.e. the same result as `str::parse`
+/// (Clinger 1990). Anything else (exponents, long mantissas, `nan`, junk) → `None`.
+fn fast_decimal(tok: &[u8]) -> Option<f64> {
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    let (neg, digits) = match tok.split_first()? {
+        (b'-', rest) => (true, rest),
+        (b'+', rest) => (false, rest),
+        _ => (false, tok),
+    };
+    let mut m: u64 = 0;
+    let mut n_digits = 0usize;
+    let mut frac: Option<usize> = None;
+    for &b in digits {
+        match b {
+            b'0'..=b'9' => {
+                if n_digits >= 19 {
+                    return None;
+                }
+                m = m * 10 + u64::from(b - b'0');
+                if m != 0 {
+                    n_digits += 1;
+                }
+                if let Some(f) = frac.as_mut() {
+                    *f += 1;
+                }
+            }
+            b'.' if frac.is_none() => frac = Some(0),
+            _ => return None,
+        }
+    }
+    let k = frac.unwrap_or(0);
+    let has_digit = digits.iter().any(u8::is_ascii_digit);
+    if !has_digit || m > (1 << 53) || k >= POW10.len() {
+        return None;
+    }
+    #[allow(clippy::cast_precision_loss)] // reason: m ≤ 2⁵³ is exact in f64
+    let v = m as f64 / POW10[k];
+    Some(if neg { -v } else { v })
+}
+
 fn parse_f64(tok: &[u8], line: usize, index: usize, max_abs: f64) -> Result<f64> {
-    let v = std::str::from_utf8(tok)
-        .ok()
-        .and_then(|s| s.parse::<f64>().ok())
+    let v = fast_decimal(tok)
+        .or_else(|| {
+            std::str::from_utf8(tok)
+                .ok()
+                .and_then(|s| s.parse::<f64>().ok())
+        })
         .ok_or_else(|| Error::BadNumber {
             line,
             index,
@@ -879,6 +923,51 @@ mod tests {
 
     /// Two-joint file with every channel kind, LF line ends.
     pub(crate) const SMALL: &str = "HIERARCHY\nROOT Hips\n{\n  OFFSET 1 2 3\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n  JOINT Arm\n  {\n    OFFSET 0 0 10\n    CHANNELS 3 Xrotation Zrotation Yrotation\n    End Site\n    {\n      OFFSET 0 0 5\n    }\n  }\n}\nMOTION\nFrames: 2\nFrame Time: .5\n0 0 0 0 0 0 0 0 0\n1 2 3 90 0 0 0 90 0\n";
+
+    #[test]
+    fn fast_decimal_handles_the_plain_forms() {
+        assert_eq!(fast_decimal(b"-9.7651"), Some(-9.7651));
+        assert_eq!(fast_decimal(b".0083333"), Some(0.0083333));
+        assert_eq!(fast_decimal(b"5."), Some(5.0));
+        assert_eq!(fast_decimal(b"+0012.50"), Some(12.5));
+        assert!(fast_decimal(b"-0.0000").is_some_and(|v| v == 0.0 && v.is_sign_negative()));
+        for bad in [
+            &b""[..],
+            b"-",
+            b".",
+            b"1.2.3",
+            b"1e5",
+            b"nan",
+            b"--1",
+            b"1-",
+        ] {
+            assert_eq!(fast_decimal(bad), None, "{:?}", std::str::from_utf8(bad));
+        }
+        // Too many digits for the exact path: left to the standard parser.
+        assert_eq!(fast_decimal(b"12345678901234567890"), None);
+        assert_eq!(fast_decimal(b"0.00000000000000000000001"), None);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn fast_decimal_agrees_with_std(
+            int in proptest::collection::vec(0u8..10, 0..12),
+            frac in proptest::option::of(proptest::collection::vec(0u8..10, 0..14)),
+            neg in proptest::bool::ANY,
+        ) {
+            let mut s = String::from(if neg { "-" } else { "" });
+            s.extend(int.iter().map(|d| char::from(b'0' + d)));
+            if let Some(f) = &frac {
+                s.push('.');
+                s.extend(f.iter().map(|d| char::from(b'0' + d)));
+            }
+            let want = s.parse::<f64>().ok();
+            let got = fast_decimal(s.as_bytes());
+            if let Some(g) = got {
+                proptest::prop_assert_eq!(Some(g.to_bits()), want.map(f64::to_bits), "{}", s);
+            }
+        }
+    }
 
     #[test]
     fn parses_small_file() {

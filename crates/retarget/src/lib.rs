@@ -47,4 +47,4 @@ pub use extract::{ArmJoints, Axes, Extractor, GimbalBand, WaistJoints};
 pub use linear_map::{CalibrationPair, LinearMap};
 pub use mapping::MappingConfig;
 pub use origin::{ObjectObservation, Origin, OriginId, Origins};
-pub use retargeter::{RetargetedPose, Retargeter, TeacherFrame};
+pub use retargeter::{RetargetedPose, Retargeter, TeacherFrame, TrajectorySummary};

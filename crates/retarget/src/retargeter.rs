@@ -183,6 +183,48 @@ impl Retargeter {
     }
 }
 
+/// Statistics of a retargeted trajectory (e.g. for `hoapimit mimic --json`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrajectorySummary {
+    /// Frames in the trajectory.
+    pub frames: usize,
+    /// Frames with at least one clamped DOF.
+    pub clamped_frames: usize,
+    /// Per DOF, the frames in which it was clamped.
+    pub clamped_per_dof: [usize; NUM_DOF],
+    /// Frames in which the gimbal band held a shoulder.
+    pub near_singular_frames: usize,
+    /// Per DOF, the largest `|q[k+1] − q[k]|` between consecutive frames, radians.
+    pub max_jump: Joints,
+}
+
+impl TrajectorySummary {
+    /// Summarise `poses` (in stream order).
+    #[must_use]
+    pub fn from_poses(poses: &[RetargetedPose]) -> Self {
+        let mut s = Self {
+            frames: poses.len(),
+            clamped_frames: 0,
+            clamped_per_dof: [0; NUM_DOF],
+            near_singular_frames: 0,
+            max_jump: [0.0; NUM_DOF],
+        };
+        for p in poses {
+            s.clamped_frames += usize::from(!p.clamped.is_empty());
+            s.near_singular_frames += usize::from(!p.near_singular.is_empty());
+            for i in p.clamped.iter() {
+                s.clamped_per_dof[i] += 1;
+            }
+        }
+        for w in poses.windows(2) {
+            for (i, m) in s.max_jump.iter_mut().enumerate() {
+                *m = m.max((w[1].q[i] - w[0].q[i]).abs());
+            }
+        }
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,6 +269,25 @@ mod tests {
         assert_eq!(p.frame, 4);
         r.reset();
         assert_eq!(r.frames_seen(), 0);
+    }
+
+    #[test]
+    fn summary_counts_clamps_and_jumps() {
+        let mut r = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
+        let mut poses = Vec::new();
+        for k in 0..4 {
+            let mut q = [0.0; NUM_DOF];
+            q[1] = 0.1 * f64::from(k);
+            q[0] = if k == 2 { -1.0 } else { 0.5 }; // clamped once, at the waist
+            poses.push(r.step(TeacherFrame::Joints(&q)).unwrap());
+        }
+        let s = TrajectorySummary::from_poses(&poses);
+        assert_eq!(s.frames, 4);
+        assert_eq!(s.clamped_frames, 1);
+        assert_eq!(s.clamped_per_dof[0], 1);
+        assert_relative_eq!(s.max_jump[1], 0.1, epsilon = 1e-12);
+        assert_relative_eq!(s.max_jump[0], 0.5 + 0.0175, epsilon = 1e-12);
+        assert_eq!(s.max_jump[2], 0.0);
     }
 
     #[test]
