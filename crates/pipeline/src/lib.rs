@@ -23,6 +23,8 @@
 //! publisher.send(&frame)?;
 //! assert_eq!(subscriber.receive()?, Some(frame));
 //! assert_eq!(subscriber.total_stats().missing, 0);
+//! drop((subscriber, publisher, node));
+//! bus.retire()?; // a throwaway prefix leaves nothing behind in /dev/shm
 //! # Ok::<(), pipeline::Error>(())
 //! ```
 

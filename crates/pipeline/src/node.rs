@@ -388,7 +388,36 @@ pub fn child_main(registry: &NodeRegistry) -> Option<Result<()>> {
     Some(run_child(registry, &name))
 }
 
+/// Closes every file descriptor above stderr that this process inherited.
+///
+/// iceoryx2 marks a node alive by a lock on a file; a child that inherited its parent's
+/// descriptor of such a file would keep the parent's nodes "alive" after the parent died.
+/// Runs first thing in a child, before any thread or iceoryx2 resource exists.
+#[cfg(target_os = "linux")]
+fn close_inherited_fds() {
+    use std::os::fd::{FromRawFd, OwnedFd};
+    let fds: Vec<i32> = match std::fs::read_dir("/proc/self/fd") {
+        Ok(dir) => dir
+            .filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+            .filter(|fd| *fd > 2)
+            .collect(),
+        Err(_) => return,
+    };
+    for fd in fds {
+        // The directory handle used for the listing is already closed: skip what is gone.
+        if std::fs::symlink_metadata(format!("/proc/self/fd/{fd}")).is_ok() {
+            // SAFETY: single-threaded at this point and nothing in this process owns `fd`
+            // (it was inherited across exec); closing it once is sound.
+            drop(unsafe { OwnedFd::from_raw_fd(fd) });
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn close_inherited_fds() {}
+
 fn run_child(registry: &NodeRegistry, name: &str) -> Result<()> {
+    close_inherited_fds();
     let body = registry.get(name)?;
     let json = std::env::var(ENV_BUS).map_err(|e| Error::ChildEnv {
         variable: ENV_BUS,

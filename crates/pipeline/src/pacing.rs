@@ -252,6 +252,8 @@ pub struct SourceStats {
     pub restarts: u64,
     /// Duplicates or reordered messages.
     pub stale: u64,
+    /// First sequence number seen (non-zero: the receiver joined late or lost the start).
+    pub first_sequence: u64,
     /// Last sequence number seen.
     pub last_sequence: u64,
 }
@@ -280,6 +282,7 @@ impl SequenceTracker {
                 source_id,
                 SourceStats {
                     received: 1,
+                    first_sequence: sequence,
                     last_sequence: sequence,
                     ..SourceStats::default()
                 },
@@ -311,16 +314,21 @@ impl SequenceTracker {
         &self.sources
     }
 
-    /// Counters summed over all sources (`last_sequence` is the maximum).
+    /// Counters summed over all sources (first/last sequence: minimum/maximum).
     pub fn total(&self) -> SourceStats {
+        let init = SourceStats {
+            first_sequence: if self.sources.is_empty() { 0 } else { u64::MAX },
+            ..SourceStats::default()
+        };
         self.sources
             .values()
-            .fold(SourceStats::default(), |a, s| SourceStats {
+            .fold(init, |a, s| SourceStats {
                 received: a.received + s.received,
                 missing: a.missing + s.missing,
                 gaps: a.gaps + s.gaps,
                 restarts: a.restarts + s.restarts,
                 stale: a.stale + s.stale,
+                first_sequence: a.first_sequence.min(s.first_sequence),
                 last_sequence: a.last_sequence.max(s.last_sequence),
             })
     }

@@ -331,6 +331,20 @@ impl Bus {
         Ok(report)
     }
 
+    /// Removes the one file iceoryx2 keeps per prefix after its last node is gone (a 16-byte
+    /// node counter in `/dev/shm`), for throwaway prefixes such as tests and benchmarks.
+    /// Returns `false` and removes nothing while any node of this prefix still exists.
+    pub fn retire(&self) -> Result<bool> {
+        if !self.nodes()?.is_empty() {
+            return Ok(false);
+        }
+        // SAFETY: iceoryx2 requires that no process uses the domain any more; no node of this
+        // prefix exists (checked just above), and retire is meant for prefixes unique to one
+        // test or run, so none can appear concurrently.
+        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.iox) }
+            .map_err(|e| Error::ipc("remove domain segment", &self.config.prefix, e))
+    }
+
     /// Opens a node named `name` in the calling thread, with a wall clock and its own stop
     /// flag. Its ports must stay in this thread.
     pub fn node(&self, name: &str) -> Result<NodeContext> {
