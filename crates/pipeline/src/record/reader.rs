@@ -41,6 +41,17 @@ impl std::fmt::Debug for LogReader {
     }
 }
 
+/// Linear-reader options that check every CRC the file has (chunks before their messages are
+/// used, data section, summary) and refuse absurd record lengths from a corrupt length field.
+fn strict_options() -> mcap::sans_io::LinearReaderOptions {
+    let mut o = mcap::sans_io::LinearReaderOptions::default();
+    o.prevalidate_chunk_crcs = true;
+    o.validate_data_section_crc = true;
+    o.validate_summary_section_crc = true;
+    o.record_length_limit = Some(256 << 20);
+    o
+}
+
 fn open_mcap(path: &Path) -> Result<BufReader<File>> {
     let io = |source| Error::Io {
         path: path.to_path_buf(),
@@ -81,7 +92,7 @@ impl LogReader {
     pub fn open_topics(path: &Path, topics: &[Topic]) -> Result<Self> {
         Ok(Self {
             path: path.to_path_buf(),
-            inner: mcap::io::MessageReader::new(open_mcap(path)?),
+            inner: mcap::io::MessageReader::new_with_options(open_mcap(path)?, strict_options()),
             topics: topics.to_vec(),
             index: 0,
             failed: false,
@@ -192,7 +203,7 @@ impl LogSummary {
     /// Reads `path` completely.
     pub fn read(path: &Path) -> Result<Self> {
         let mut out = Self::default();
-        for m in mcap::io::MessageReader::new(open_mcap(path)?) {
+        for m in mcap::io::MessageReader::new_with_options(open_mcap(path)?, strict_options()) {
             let m = m.map_err(|source| Error::Mcap {
                 path: path.to_path_buf(),
                 source,
