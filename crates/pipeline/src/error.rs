@@ -167,7 +167,11 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
-    pub(crate) fn ipc(operation: &'static str, name: impl Into<String>, detail: impl core::fmt::Debug) -> Self {
+    pub(crate) fn ipc(
+        operation: &'static str,
+        name: impl Into<String>,
+        detail: impl core::fmt::Debug,
+    ) -> Self {
         Error::Ipc {
             operation,
             name: name.into(),

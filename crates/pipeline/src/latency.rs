@@ -104,7 +104,10 @@ mod tests {
             l.record(ns);
         }
         let s = l.summary().unwrap();
-        assert_eq!((s.p50_ns, s.p99_ns, s.p999_ns, s.max_ns), (500, 990, 999, 1000));
+        assert_eq!(
+            (s.p50_ns, s.p99_ns, s.p999_ns, s.max_ns),
+            (500, 990, 999, 1000)
+        );
         assert_eq!(s.budget_ns, 8_333_333);
     }
 }

@@ -46,12 +46,12 @@ pub use messages::{
 };
 pub use node::{NodeHandle, NodeRegistry, NodeStatus, Supervisor, child_main};
 pub use pacing::{
-    FRAME_PERIOD_NS, FRAME_RATE_HZ, Overrun, PaceMode, PaceStats, Pacer, SeqEvent,
-    SequenceTracker, SourceStats, Stamper,
+    FRAME_PERIOD_NS, FRAME_RATE_HZ, Overrun, PaceMode, PaceStats, Pacer, SeqEvent, SequenceTracker,
+    SourceStats, Stamper,
 };
 pub use transport::{
     Bus, BusConfig, CleanupReport, Liveness, NodeContext, NodeInfo, Publisher, StopFlag,
-    Subscriber, Wake, WaitMode,
+    Subscriber, WaitMode, Wake,
 };
 pub use wire::{FieldLayout, Wire};
 

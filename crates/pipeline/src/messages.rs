@@ -791,6 +791,9 @@ pub trait Message: Wire + ZeroCopySend + core::fmt::Debug + Send + 'static {
 }
 
 /// Any payload, tagged with its topic.
+// Unboxed on purpose: a copy of a fixed-size payload (at most 2.4 KB) costs less than an
+// allocation per message on the 120 Hz path, and keeps `AnyMessage: Copy`.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum AnyMessage {
@@ -863,16 +866,32 @@ bind_topic! {
 pub fn layout_markdown() -> String {
     let tables: [(&str, usize, Vec<FieldLayout>); 11] = [
         (Header::TYPE_NAME, Header::SIZE, Header::layout()),
-        (ObjectPose::TYPE_NAME, ObjectPose::SIZE, ObjectPose::layout()),
+        (
+            ObjectPose::TYPE_NAME,
+            ObjectPose::SIZE,
+            ObjectPose::layout(),
+        ),
         (LinkPose::TYPE_NAME, LinkPose::SIZE, LinkPose::layout()),
-        (MocapFrame::TYPE_NAME, MocapFrame::SIZE, MocapFrame::layout()),
+        (
+            MocapFrame::TYPE_NAME,
+            MocapFrame::SIZE,
+            MocapFrame::layout(),
+        ),
         (
             RetargetedPose::TYPE_NAME,
             RetargetedPose::SIZE,
             RetargetedPose::layout(),
         ),
-        (RobotCommand::TYPE_NAME, RobotCommand::SIZE, RobotCommand::layout()),
-        (WorldState::TYPE_NAME, WorldState::SIZE, WorldState::layout()),
+        (
+            RobotCommand::TYPE_NAME,
+            RobotCommand::SIZE,
+            RobotCommand::layout(),
+        ),
+        (
+            WorldState::TYPE_NAME,
+            WorldState::SIZE,
+            WorldState::layout(),
+        ),
         (Event::TYPE_NAME, Event::SIZE, Event::layout()),
         (
             RecognitionPosterior::TYPE_NAME,
@@ -880,7 +899,11 @@ pub fn layout_markdown() -> String {
             RecognitionPosterior::layout(),
         ),
         (Decision::TYPE_NAME, Decision::SIZE, Decision::layout()),
-        (ModelUpdate::TYPE_NAME, ModelUpdate::SIZE, ModelUpdate::layout()),
+        (
+            ModelUpdate::TYPE_NAME,
+            ModelUpdate::SIZE,
+            ModelUpdate::layout(),
+        ),
     ];
     let mut out = String::new();
     for (name, size, fields) in tables {

@@ -96,7 +96,10 @@ pub struct NodeHandle<T = ()> {
 
 #[derive(Debug)]
 enum HandleKind<T> {
-    Thread(Option<JoinHandle<Result<T>>>, Option<std::result::Result<T, String>>),
+    Thread(
+        Option<JoinHandle<Result<T>>>,
+        Option<std::result::Result<T, String>>,
+    ),
     Process(Child, Option<std::process::ExitStatus>),
 }
 
@@ -147,14 +150,15 @@ impl<T> NodeHandle<T> {
     pub fn status(&mut self) -> Result<NodeStatus> {
         match &mut self.kind {
             HandleKind::Thread(join, done) => {
-                if done.is_none() && join.as_ref().is_some_and(|j| j.is_finished()) {
-                    if let Some(j) = join.take() {
-                        *done = Some(match j.join() {
-                            Ok(Ok(v)) => Ok(v),
-                            Ok(Err(e)) => Err(e.to_string()),
-                            Err(p) => Err(panic_text(p)),
-                        });
-                    }
+                if done.is_none()
+                    && join.as_ref().is_some_and(|j| j.is_finished())
+                    && let Some(j) = join.take()
+                {
+                    *done = Some(match j.join() {
+                        Ok(Ok(v)) => Ok(v),
+                        Ok(Err(e)) => Err(e.to_string()),
+                        Err(p) => Err(panic_text(p)),
+                    });
                 }
                 Ok(match done {
                     None => NodeStatus::Running,
@@ -225,7 +229,8 @@ impl<T> NodeHandle<T> {
                 // Closing stdin is the stop request a child node listens for.
                 drop(child.stdin.take());
                 let clock = WallClock::new();
-                let deadline = clock.now_ns() + u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
+                let deadline =
+                    clock.now_ns() + u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
                 while exit.is_none() {
                     *exit = child.try_wait().map_err(|source| Error::Process {
                         node: name.clone(),
@@ -358,9 +363,11 @@ impl Supervisor {
         let clock = WallClock::new();
         let deadline = clock.now_ns() + u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
         loop {
-            let present = self.bus.nodes()?.into_iter().any(|n| {
-                n.name == name && n.liveness == crate::transport::Liveness::Alive
-            });
+            let present = self
+                .bus
+                .nodes()?
+                .into_iter()
+                .any(|n| n.name == name && n.liveness == crate::transport::Liveness::Alive);
             if present == alive {
                 return Ok(());
             }

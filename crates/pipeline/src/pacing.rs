@@ -320,17 +320,15 @@ impl SequenceTracker {
             first_sequence: if self.sources.is_empty() { 0 } else { u64::MAX },
             ..SourceStats::default()
         };
-        self.sources
-            .values()
-            .fold(init, |a, s| SourceStats {
-                received: a.received + s.received,
-                missing: a.missing + s.missing,
-                gaps: a.gaps + s.gaps,
-                restarts: a.restarts + s.restarts,
-                stale: a.stale + s.stale,
-                first_sequence: a.first_sequence.min(s.first_sequence),
-                last_sequence: a.last_sequence.max(s.last_sequence),
-            })
+        self.sources.values().fold(init, |a, s| SourceStats {
+            received: a.received + s.received,
+            missing: a.missing + s.missing,
+            gaps: a.gaps + s.gaps,
+            restarts: a.restarts + s.restarts,
+            stale: a.stale + s.stale,
+            first_sequence: a.first_sequence.min(s.first_sequence),
+            last_sequence: a.last_sequence.max(s.last_sequence),
+        })
     }
 }
 
@@ -421,7 +419,13 @@ mod tests {
     #[test]
     fn bad_periods_are_rejected() {
         assert!(Pacer::builder().period_ns(0).build(0).is_err());
-        assert!(Pacer::builder().period_ns(10).tolerance_ns(10).build(0).is_err());
+        assert!(
+            Pacer::builder()
+                .period_ns(10)
+                .tolerance_ns(10)
+                .build(0)
+                .is_err()
+        );
     }
 
     #[test]

@@ -23,8 +23,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::{
     CallbackProgression, FileName, FilePath, LogLevel, NodeBuilder, NodeName, SemanticString,
-    ServiceName,
-    WaitSetBuilder, ipc,
+    ServiceName, WaitSetBuilder, ipc,
 };
 
 use crate::clock::{Clock, WallClock};

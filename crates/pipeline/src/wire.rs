@@ -23,7 +23,7 @@ pub struct FieldLayout {
 /// A plain-old-data value with a fixed little-endian byte image.
 ///
 /// Implemented for the primitive types the messages use, for fixed arrays of them and, through
-/// [`wire_struct!`], for every payload struct.
+/// the crate-private `wire_struct!` macro, for every payload struct.
 pub trait Wire: Copy + Sized {
     /// The all-zero value.
     const ZERO: Self;

@@ -47,13 +47,19 @@ fn frames_cross_two_processes() {
     let bus = TestBus::new("proc");
     let sup = Supervisor::new(bus.0.clone());
     let node = bus.node("parent").unwrap();
-    let sub = node.subscriber_with::<MocapFrame>(WaitMode::Spin, 512).unwrap();
+    let sub = node
+        .subscriber_with::<MocapFrame>(WaitMode::Spin, 512)
+        .unwrap();
     let mut child = sup
         .spawn_process("mocap-publisher", publisher_command(2000, 200, 4))
         .unwrap();
     let got = receive_n(&sub, 200, Duration::from_secs(20));
     assert_eq!(got.len(), 200);
-    assert!(got.iter().enumerate().all(|(i, f)| f.header.sequence == i as u64));
+    assert!(
+        got.iter()
+            .enumerate()
+            .all(|(i, f)| f.header.sequence == i as u64)
+    );
     assert!(got.iter().all(|f| f.header.source_id == 4));
     let s = sub.total_stats();
     assert_eq!((s.missing, s.gaps), (0, 0));
@@ -73,7 +79,9 @@ fn a_killed_node_is_detected_cleaned_and_restarted_without_manual_steps() {
     let bus = TestBus::new("kill");
     let sup = Supervisor::new(bus.0.clone());
     let node = bus.node("parent").unwrap();
-    let sub = node.subscriber_with::<MocapFrame>(WaitMode::Spin, 512).unwrap();
+    let sub = node
+        .subscriber_with::<MocapFrame>(WaitMode::Spin, 512)
+        .unwrap();
 
     let mut child = sup
         .spawn_process("mocap-publisher", publisher_command(1000, 0, 7))
@@ -84,7 +92,10 @@ fn a_killed_node_is_detected_cleaned_and_restarted_without_manual_steps() {
     // kill -9 mid-run: no chance to clean up.
     child.kill().unwrap();
     let status = child.status().unwrap();
-    assert!(matches!(&status, NodeStatus::Killed(s) if s.contains("SIGKILL")), "{status:?}");
+    assert!(
+        matches!(&status, NodeStatus::Killed(s) if s.contains("SIGKILL")),
+        "{status:?}"
+    );
 
     // The parent sees the node as dead, with its pid.
     let dead: Vec<_> = bus
@@ -94,7 +105,10 @@ fn a_killed_node_is_detected_cleaned_and_restarted_without_manual_steps() {
         .filter(|n| n.liveness == Liveness::Dead)
         .collect();
     assert_eq!(dead.len(), 1, "{dead:?}");
-    assert_eq!((dead[0].name.as_str(), dead[0].pid), ("mocap-publisher", pid));
+    assert_eq!(
+        (dead[0].name.as_str(), dead[0].pid),
+        ("mocap-publisher", pid)
+    );
 
     // Its stale shared memory is removed, and reported.
     let report = bus.cleanup_dead_nodes().unwrap();
@@ -112,7 +126,11 @@ fn a_killed_node_is_detected_cleaned_and_restarted_without_manual_steps() {
         .spawn_process("mocap-publisher", publisher_command(1000, 0, 7))
         .unwrap();
     let after = receive_n(&sub, 20, Duration::from_secs(20));
-    assert!(after.len() >= 20, "only {} frames after restart", after.len());
+    assert!(
+        after.len() >= 20,
+        "only {} frames after restart",
+        after.len()
+    );
     let s = sub.total_stats();
     assert!(s.restarts >= 1, "restart from sequence 0 not seen: {s:?}");
     // A graceful stop (stdin closed) ends it cleanly.
@@ -127,7 +145,9 @@ fn a_new_bus_cleans_what_a_killed_process_left_behind() {
     let bus = TestBus::new("stale");
     let sup = Supervisor::new(bus.0.clone());
     let parent = bus.node("parent").unwrap();
-    let sub = parent.subscriber_with::<MocapFrame>(WaitMode::Spin, 64).unwrap();
+    let sub = parent
+        .subscriber_with::<MocapFrame>(WaitMode::Spin, 64)
+        .unwrap();
     let mut child = sup
         .spawn_process("mocap-publisher", publisher_command(500, 0, 1))
         .unwrap();
@@ -138,6 +158,11 @@ fn a_new_bus_cleans_what_a_killed_process_left_behind() {
     child.kill().unwrap();
     // Starting the pipeline again on the same prefix needs no manual cleanup.
     let again = pipeline::Bus::new(bus.config().clone()).unwrap();
-    assert_eq!(again.startup_cleanup().removed.len(), 1, "{}", again.startup_cleanup());
+    assert_eq!(
+        again.startup_cleanup().removed.len(),
+        1,
+        "{}",
+        again.startup_cleanup()
+    );
     assert!(again.nodes().unwrap().is_empty());
 }

@@ -6,9 +6,7 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use common::{TestBus, frame};
-use pipeline::{
-    BusConfig, Event, EventKind, Header, MocapFrame, Supervisor, Wake, WaitMode, Wire,
-};
+use pipeline::{BusConfig, Event, EventKind, Header, MocapFrame, Supervisor, WaitMode, Wake, Wire};
 
 fn round_trip(mode: WaitMode) {
     let bus = TestBus::mode("rt", mode);
@@ -77,7 +75,10 @@ fn a_full_queue_loses_its_oldest_and_later_gaps_are_counted() {
     let publisher = node.publisher::<Event>().unwrap();
     for seq in 0..10 {
         publisher
-            .send(&Event::new(Header::new(2, seq, seq), EventKind::SegmentStart))
+            .send(&Event::new(
+                Header::new(2, seq, seq),
+                EventKind::SegmentStart,
+            ))
             .unwrap();
     }
     let mut seqs = Vec::new();
@@ -86,7 +87,10 @@ fn a_full_queue_loses_its_oldest_and_later_gaps_are_counted() {
     // as `first_sequence`, a loss after it as a gap.
     assert_eq!(seqs, vec![6, 7, 8, 9]);
     let s = sub.total_stats();
-    assert_eq!((s.received, s.missing, s.gaps, s.first_sequence), (4, 0, 0, 6));
+    assert_eq!(
+        (s.received, s.missing, s.gaps, s.first_sequence),
+        (4, 0, 0, 6)
+    );
     publisher
         .send(&Event::new(Header::new(2, 12, 12), EventKind::SegmentEnd))
         .unwrap();
@@ -99,7 +103,9 @@ fn a_full_queue_loses_its_oldest_and_later_gaps_are_counted() {
 fn the_first_overwritten_frames_after_a_subscriber_falls_behind_are_reported() {
     let bus = TestBus::new("behind");
     let node = bus.node("n").unwrap();
-    let sub = node.subscriber_with::<MocapFrame>(WaitMode::Spin, 8).unwrap();
+    let sub = node
+        .subscriber_with::<MocapFrame>(WaitMode::Spin, 8)
+        .unwrap();
     let publisher = node.publisher::<MocapFrame>().unwrap();
     publisher.send(&frame(1, 0)).unwrap();
     assert!(sub.receive().unwrap().is_some());

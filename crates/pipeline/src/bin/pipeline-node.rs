@@ -38,7 +38,8 @@ fn mocap_publisher(ctx: &NodeContext) -> Result<()> {
     while !ctx.stop_requested() && (count == 0 || sequence < count) {
         pacer.wait(clock.as_ref());
         let joints = [sequence as f64 * 1e-3; 9];
-        let frame = MocapFrame::robot_joints(Header::new(source_id, sequence, clock.now_ns()), joints);
+        let frame =
+            MocapFrame::robot_joints(Header::new(source_id, sequence, clock.now_ns()), joints);
         publisher.send(&frame)?;
         sequence += 1;
     }

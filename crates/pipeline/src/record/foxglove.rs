@@ -42,7 +42,11 @@ pub(crate) fn time(ns: u64) -> Value {
 }
 
 fn id_or_null(id: u32) -> Value {
-    if id == NONE_ID { Value::Null } else { json!(id) }
+    if id == NONE_ID {
+        Value::Null
+    } else {
+        json!(id)
+    }
 }
 
 /// Frame name of an origin.
@@ -117,7 +121,15 @@ pub fn frame_transforms(w: &WorldState, link_names: &[String], object_names: &[S
     json!({ "transforms": transforms })
 }
 
-fn cube_entity(t: &Value, id: &str, frame_id: &str, center: [f64; 3], rot: [f64; 4], size: [f64; 3], color: [f64; 4]) -> Value {
+fn cube_entity(
+    t: &Value,
+    id: &str,
+    frame_id: &str,
+    center: [f64; 3],
+    rot: [f64; 4],
+    size: [f64; 3],
+    color: [f64; 4],
+) -> Value {
     json!({
         "timestamp": t,
         "frame_id": frame_id,
@@ -151,7 +163,17 @@ pub fn scene_update(
     let t = time(capture_time_ns);
     let mut entities: Vec<Value> = boxes
         .iter()
-        .map(|b| cube_entity(&t, &b.id, &b.frame_id, b.center, b.rotation, b.size, [0.9, 0.3, 0.2, 0.35]))
+        .map(|b| {
+            cube_entity(
+                &t,
+                &b.id,
+                &b.frame_id,
+                b.center,
+                b.rotation,
+                b.size,
+                [0.9, 0.3, 0.2, 0.35],
+            )
+        })
         .collect();
     for o in objects.iter().filter(|o| o.is_valid()) {
         let frame = object_frame(o, object_names);

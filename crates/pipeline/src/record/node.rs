@@ -134,7 +134,11 @@ impl Subs {
 /// behind the publishers; publishers never wait for it in any case. Its subscriber queues hold
 /// the bus's `subscriber_buffer` samples (4.3 s at 120 Hz by default) against scheduling stalls;
 /// if they ever overflow, the loss shows as `missing` in the summary.
-pub fn run_recorder(ctx: &NodeContext, path: &Path, config: RecorderConfig) -> Result<RecordSummary> {
+pub fn run_recorder(
+    ctx: &NodeContext,
+    path: &Path,
+    config: RecorderConfig,
+) -> Result<RecordSummary> {
     let subs = Subs::new(ctx)?;
     let mut recorder = McapRecorder::create(path, config)?;
     let (tx, rx) = mpsc::channel::<Vec<AnyMessage>>();
@@ -179,7 +183,11 @@ pub fn run_recorder(ctx: &NodeContext, path: &Path, config: RecorderConfig) -> R
         })
     });
     // Whatever arrived before the stop is still written.
-    let drained = if writer_alive { forward(&subs).map(|_| ()) } else { Ok(()) };
+    let drained = if writer_alive {
+        forward(&subs).map(|_| ())
+    } else {
+        Ok(())
+    };
     drop(tx);
     let written = match writer.join() {
         Ok(r) => r?,

@@ -44,12 +44,13 @@ impl std::fmt::Debug for LogReader {
 /// Linear-reader options that check every CRC the file has (chunks before their messages are
 /// used, data section, summary) and refuse absurd record lengths from a corrupt length field.
 fn strict_options() -> mcap::sans_io::LinearReaderOptions {
-    let mut o = mcap::sans_io::LinearReaderOptions::default();
-    o.prevalidate_chunk_crcs = true;
-    o.validate_data_section_crc = true;
-    o.validate_summary_section_crc = true;
-    o.record_length_limit = Some(256 << 20);
-    o
+    mcap::sans_io::LinearReaderOptions {
+        prevalidate_chunk_crcs: true,
+        validate_data_section_crc: true,
+        validate_summary_section_crc: true,
+        record_length_limit: Some(256 << 20),
+        ..Default::default()
+    }
 }
 
 fn open_mcap(path: &Path) -> Result<BufReader<File>> {
@@ -109,7 +110,11 @@ impl LogReader {
         if ch.message_encoding != RAW_MESSAGE_ENCODING {
             return Ok(None);
         }
-        let schema = ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+        let schema = ch
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
         let named = ch.metadata.get(META_TOPIC).cloned().unwrap_or_default();
         let topic = Topic::from_name(&named)
             .filter(|t| t.type_name() == schema)
@@ -126,16 +131,15 @@ impl LogReader {
         if !self.topics.contains(&topic) {
             return Ok(None);
         }
-        let message =
-            AnyMessage::from_bytes(topic, &m.data).ok_or_else(|| Error::BadRecord {
-                path: self.path.clone(),
-                index,
-                topic: ch.topic.clone(),
-                schema,
-                log_time: m.log_time,
-                actual: m.data.len(),
-                expected: topic.payload_size(),
-            })?;
+        let message = AnyMessage::from_bytes(topic, &m.data).ok_or_else(|| Error::BadRecord {
+            path: self.path.clone(),
+            index,
+            topic: ch.topic.clone(),
+            schema,
+            log_time: m.log_time,
+            actual: m.data.len(),
+            expected: topic.payload_size(),
+        })?;
         Ok(Some(RecordedMessage {
             index,
             log_time: m.log_time,
@@ -213,7 +217,11 @@ impl LogSummary {
                 .entry(ch.topic.clone())
                 .or_insert_with(|| ChannelSummary {
                     topic: ch.topic.clone(),
-                    schema_name: ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                    schema_name: ch
+                        .schema
+                        .as_ref()
+                        .map(|s| s.name.clone())
+                        .unwrap_or_default(),
                     schema_encoding: ch
                         .schema
                         .as_ref()

@@ -11,13 +11,11 @@ use serde_json::{Value, json};
 use super::foxglove::{self, CollisionBox};
 use super::{
     CHANNEL_DECISIONS, CHANNEL_EVENTS, CHANNEL_MODEL_UPDATES, CHANNEL_RECOGNITION,
-    CHANNEL_ROBOT_JOINTS, CHANNEL_SCENE, CHANNEL_TEACHER_JOINTS, CHANNEL_TF, META_SIZE,
-    META_TOPIC, RAW_MESSAGE_ENCODING, RAW_SCHEMA_ENCODING, raw_channel,
+    CHANNEL_ROBOT_JOINTS, CHANNEL_SCENE, CHANNEL_TEACHER_JOINTS, CHANNEL_TF, META_SIZE, META_TOPIC,
+    RAW_MESSAGE_ENCODING, RAW_SCHEMA_ENCODING, raw_channel,
 };
 use crate::error::{Error, Result};
-use crate::messages::{
-    AnyMessage, Header, LinkPose, MocapFrame, ObjectPose, Topic,
-};
+use crate::messages::{AnyMessage, Header, LinkPose, MocapFrame, ObjectPose, Topic};
 
 /// What the recorder needs to know beyond the messages.
 ///
@@ -170,19 +168,36 @@ impl McapRecorder {
                 .map_err(mcap_err)
         };
         use foxglove::schemas;
-        let tf = json_channel(CHANNEL_TF, "foxglove.FrameTransforms", schemas::frame_transforms())?;
-        let scene = json_channel(CHANNEL_SCENE, "foxglove.SceneUpdate", schemas::scene_update())?;
-        let robot_joints =
-            json_channel(CHANNEL_ROBOT_JOINTS, "foxglove.JointStates", schemas::joint_states())?;
-        let teacher_joints =
-            json_channel(CHANNEL_TEACHER_JOINTS, "foxglove.JointStates", schemas::joint_states())?;
+        let tf = json_channel(
+            CHANNEL_TF,
+            "foxglove.FrameTransforms",
+            schemas::frame_transforms(),
+        )?;
+        let scene = json_channel(
+            CHANNEL_SCENE,
+            "foxglove.SceneUpdate",
+            schemas::scene_update(),
+        )?;
+        let robot_joints = json_channel(
+            CHANNEL_ROBOT_JOINTS,
+            "foxglove.JointStates",
+            schemas::joint_states(),
+        )?;
+        let teacher_joints = json_channel(
+            CHANNEL_TEACHER_JOINTS,
+            "foxglove.JointStates",
+            schemas::joint_states(),
+        )?;
         let recognition = json_channel(
             CHANNEL_RECOGNITION,
             "hoapimit.json.Recognition",
             schemas::recognition(),
         )?;
-        let decisions =
-            json_channel(CHANNEL_DECISIONS, "hoapimit.json.Decision", schemas::decision())?;
+        let decisions = json_channel(
+            CHANNEL_DECISIONS,
+            "hoapimit.json.Decision",
+            schemas::decision(),
+        )?;
         let model_updates = json_channel(
             CHANNEL_MODEL_UPDATES,
             "hoapimit.json.ModelUpdate",
@@ -254,7 +269,11 @@ impl McapRecorder {
         let c = self.channels;
         match msg {
             AnyMessage::World(w) => {
-                let v = foxglove::frame_transforms(w, &self.config.link_names, &self.config.object_names);
+                let v = foxglove::frame_transforms(
+                    w,
+                    &self.config.link_names,
+                    &self.config.object_names,
+                );
                 self.write_json(c.tf, CHANNEL_TF, &h, &v)?;
                 let sizes: Vec<(u32, [f64; 3])> = w
                     .objects()

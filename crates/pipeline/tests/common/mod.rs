@@ -40,7 +40,17 @@ pub fn frame(source_id: u32, seq: u64) -> pipeline::MocapFrame {
     use pipeline::messages::{ObjectPose, Origin};
     let mut f = pipeline::MocapFrame::robot_joints(
         pipeline::Header::new(source_id, seq, 1_000_000_000 + seq * 8_333_333),
-        [seq as f64, -0.0, 5e-324, f64::from_bits(0x7ff8_0000_0000_beef), 1.0, 2.0, 3.0, 4.0, 5.0],
+        [
+            seq as f64,
+            -0.0,
+            5e-324,
+            f64::from_bits(0x7ff8_0000_0000_beef),
+            1.0,
+            2.0,
+            3.0,
+            4.0,
+            5.0,
+        ],
     );
     f.push_object(ObjectPose::new(0, Origin::Mocap, [seq as f64 * 0.01; 9]));
     f
