@@ -1,4 +1,25 @@
 //! The streaming retargeter of the 120 Hz loop: one teacher frame in, one robot target out.
+//!
+//! Wiring a BVH file to the robot (what `hoapimit mimic` does; the collision guard and the
+//! simulator live in the `sim` crate):
+//!
+//! ```
+//! use retarget::{Bvh, MappingConfig, Retargeter, TeacherFrame, TrajectorySummary};
+//!
+//! let bvh = Bvh::from_path("../../assets/mocap/115_02.bvh")?;
+//! let mut r = Retargeter::for_skeleton(bvh.skeleton(), &MappingConfig::cmu_cgspeed()?)?;
+//! let mut poses = Vec::with_capacity(bvh.num_frames());
+//! for (k, row) in bvh.frames().enumerate() {
+//!     let t = k as f64 * bvh.frame_time(); // capture time of the row, seconds
+//!     let pose = r.step(TeacherFrame::Skeleton(row))?;
+//!     // pose.q: 9 targets (radians, DESIGN.md order) → collision guard → robot at time t.
+//!     // pose.clamped.count() / .bits(): the CSV's `clamped` column.
+//!     poses.push(pose);
+//! }
+//! let summary = TrajectorySummary::from_poses(&poses);
+//! assert_eq!(summary.frames, 401);
+//! # Ok::<(), retarget::Error>(())
+//! ```
 
 use crate::bvh::{Bvh, Skeleton, check_frame};
 use crate::dof::{DofMask, JointLimits, Joints, NUM_DOF};

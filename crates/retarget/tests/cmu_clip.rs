@@ -1,6 +1,11 @@
 //! Acceptance tests on the real CMU clip(s) in `assets/mocap/` (issue 5): loading, T-pose
 //! FK symmetry, hand-checked joint extraction, and a smooth in-limit trajectory.
 //!
+//! Not here: "the guard blocks no frame of natural motion" needs the `sim` crate's
+//! collision guard, which this crate must not depend on (DESIGN.md layering); that test
+//! belongs with `hoapimit mimic` (top-level `tests/`), feeding these same `q` targets
+//! through the guard.
+//!
 //! Frames used below (cgspeed convention, see `retarget::extract`): BVH y up, x to the
 //! actor's left, z forward; robot x forward, y left, z up; `C` maps BVH → robot
 //! (`(x, y, z)_bvh ↦ (z, x, y)_robot`), so a BVH rotation about x/y/z becomes a robot
