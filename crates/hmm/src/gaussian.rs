@@ -30,6 +30,8 @@ pub struct Gaussian {
     inv_chol: Vec<f64>,
     /// −½ (D ln 2π + ln det Σ).
     log_norm: f64,
+    /// L⁻¹ μ, so that L⁻¹ (x − μ) = L⁻¹ x − L⁻¹ μ in the batch emission pass.
+    whitened_mean: Vec<f64>,
 }
 
 impl Gaussian {
@@ -93,12 +95,30 @@ impl Gaussian {
                 pivot,
                 value,
             })?;
+        let whitened_mean = match kind {
+            CovarianceType::Diagonal => mean.iter().zip(&inv_chol).map(|(m, p)| m * p).collect(),
+            CovarianceType::Full => {
+                let mut row = 0;
+                (0..d)
+                    .map(|i| {
+                        let z: f64 = inv_chol[row..row + i + 1]
+                            .iter()
+                            .zip(&mean)
+                            .map(|(p, m)| p * m)
+                            .sum();
+                        row += i + 1;
+                        z
+                    })
+                    .collect()
+            }
+        };
         Ok(Gaussian {
             kind,
             mean,
             cov,
             inv_chol,
             log_norm: -0.5 * (d as f64 * LN_2PI + log_det),
+            whitened_mean,
         })
     }
 
@@ -155,6 +175,21 @@ impl Gaussian {
         self.kind
     }
 
+    /// L⁻¹ packed row by row (or the D reciprocal standard deviations when diagonal).
+    pub(crate) fn inv_chol_packed(&self) -> &[f64] {
+        &self.inv_chol
+    }
+
+    /// L⁻¹ μ.
+    pub(crate) fn whitened_mean(&self) -> &[f64] {
+        &self.whitened_mean
+    }
+
+    /// −½ (D ln 2π + ln det Σ).
+    pub(crate) fn log_norm(&self) -> f64 {
+        self.log_norm
+    }
+
     /// ln N(x; μ, Σ), the normalised density. `scratch` must hold at least D values; it
     /// exists so that the hot loop never allocates.
     #[inline]
@@ -167,6 +202,16 @@ impl Gaussian {
         let mut maha = 0.0;
         match self.kind {
             CovarianceType::Full => {
+                // Fully unrolled for the dimensions that occur (9 robot DOF, 2-3 in tests).
+                macro_rules! fixed {
+                    ($($n:literal)*) => {
+                        match d {
+                            $($n => return self.log_norm - 0.5 * maha_fixed::<$n>(&self.inv_chol, diff),)*
+                            _ => {}
+                        }
+                    };
+                }
+                fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
                 let mut row = 0;
                 for i in 0..d {
                     let li = &self.inv_chol[row..row + i + 1];
@@ -184,6 +229,48 @@ impl Gaussian {
         }
         self.log_norm - 0.5 * maha
     }
+}
+
+/// ‖L⁻¹ d‖² with the packed factor, for a dimension known at compile time.
+#[inline(always)]
+fn maha_fixed<const D: usize>(inv_chol: &[f64], diff: &[f64]) -> f64 {
+    let (Some(p), Some(x)) = (inv_chol.get(..D * (D + 1) / 2), diff.get(..D)) else {
+        return f64::NAN; // unreachable: sizes are fixed at construction
+    };
+    let mut maha = 0.0;
+    let mut row = 0;
+    for i in 0..D {
+        let mut z = 0.0;
+        for j in 0..=i {
+            z += p[row + j] * x[j];
+        }
+        maha += z * z;
+        row += i + 1;
+    }
+    maha
+}
+
+/// Whether a symmetric row-major matrix is numerically positive definite (Cholesky only,
+/// no inverse, no validation: the floor's fast path).
+pub(crate) fn is_positive_definite(a: &[f64], d: usize) -> bool {
+    let mut l = vec![0.0; d * d];
+    for i in 0..d {
+        for j in 0..=i {
+            let mut s = a[i * d + j];
+            for k in 0..j {
+                s -= l[i * d + k] * l[j * d + k];
+            }
+            if i == j {
+                if !(s > 1e-14 * a[i * d + i].abs()) || !s.is_finite() {
+                    return false;
+                }
+                l[i * d + i] = s.sqrt();
+            } else {
+                l[i * d + j] = s / l[j * d + j];
+            }
+        }
+    }
+    true
 }
 
 /// Cholesky-factors Σ and inverts the factor. Returns (L⁻¹ packed, ln det Σ) or the failing

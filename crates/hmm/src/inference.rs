@@ -42,6 +42,13 @@ pub struct Workspace {
     pub(crate) scale: Vec<f64>,
     pub(crate) back: Vec<u32>,
     pub(crate) scratch: Vec<f64>,
+    pub(crate) w: Vec<f64>,
+    /// The sequence transposed to dimension-major (D×T), and per-frame scratch rows, for
+    /// the vectorised emission pass.
+    pub(crate) cols: Vec<f64>,
+    pub(crate) acc: Vec<f64>,
+    /// γ, state-major (N×T).
+    pub(crate) gamma: Vec<f64>,
 }
 
 impl Workspace {
@@ -95,14 +102,66 @@ impl Hmm {
     }
 
     /// Fills `ws.log_b[t·N + j]` = ln b_j(x_t).
+    ///
+    /// Works state by state over a dimension-major copy of the sequence, so that the inner
+    /// loops run over contiguous frames and vectorise (4 frames per AVX2 instruction).
     pub(crate) fn emissions(&self, seq: &Sequence, ws: &mut Workspace) {
         let n = self.n_states();
-        ws.prepare(seq.len(), n, self.dim);
-        let Workspace { log_b, scratch, .. } = ws;
+        let d = self.dim;
+        let t_len = seq.len();
+        ws.prepare(t_len, n, d);
+        if ws.cols.len() < d * t_len {
+            ws.cols.resize(d * t_len, 0.0);
+        }
+        if ws.acc.len() < 2 * t_len {
+            ws.acc.resize(2 * t_len, 0.0);
+        }
+        let Workspace {
+            log_b, cols, acc, ..
+        } = ws;
         for (t, x) in seq.frames().enumerate() {
-            let row = &mut log_b[t * n..(t + 1) * n];
-            for (o, g) in row.iter_mut().zip(&self.states) {
-                *o = g.log_density(x, scratch);
+            for (j, v) in x.iter().enumerate() {
+                cols[j * t_len + t] = *v;
+            }
+        }
+        let (maha, z) = acc[..2 * t_len].split_at_mut(t_len);
+        for (k, g) in self.states.iter().enumerate() {
+            maha.iter_mut().for_each(|v| *v = 0.0);
+            let inv = g.inv_chol_packed();
+            // z_i = (L⁻¹ x)_i − (L⁻¹ μ)_i: the shift is precomputed, so the frames are read
+            // straight from the dimension-major copy with no per-state difference pass.
+            let shift = g.whitened_mean();
+            match g.kind() {
+                crate::CovarianceType::Full => {
+                    let mut row = 0;
+                    for i in 0..d {
+                        let c = shift[i];
+                        z.iter_mut().for_each(|v| *v = -c);
+                        for j in 0..=i {
+                            let p = inv[row + j];
+                            for (zv, xv) in z.iter_mut().zip(&cols[j * t_len..(j + 1) * t_len]) {
+                                *zv += p * xv;
+                            }
+                        }
+                        for (m, zv) in maha.iter_mut().zip(z.iter()) {
+                            *m += zv * zv;
+                        }
+                        row += i + 1;
+                    }
+                }
+                crate::CovarianceType::Diagonal => {
+                    for i in 0..d {
+                        let (p, c) = (inv[i], shift[i]);
+                        for (m, xv) in maha.iter_mut().zip(&cols[i * t_len..(i + 1) * t_len]) {
+                            let zv = p * xv - c;
+                            *m += zv * zv;
+                        }
+                    }
+                }
+            }
+            let ln = g.log_norm();
+            for (t, m) in maha.iter().enumerate() {
+                log_b[t * n + k] = ln - 0.5 * m;
             }
         }
     }
@@ -267,7 +326,7 @@ impl Hmm {
         gamma_out: Option<&mut Vec<f64>>,
     ) -> f64 {
         self.emissions(seq, ws);
-        match self.e_step_scaled(seq, ws, stats, gamma_out.is_some()) {
+        match self.e_step_scaled(seq, ws, stats) {
             Some(ll) => {
                 if let Some(g) = gamma_out {
                     collect_gamma(ws, seq.len(), self.n_states(), g);
@@ -287,12 +346,15 @@ impl Hmm {
 
     /// Scaled forward-backward on emissions shifted by their per-frame maximum. Returns
     /// `None` (and leaves `stats` untouched) if any normaliser underflows or overflows.
+    ///
+    /// Left-to-right transitions live on three diagonals (stay i→i, next i→i+1, skip
+    /// i→i+2), so every recursion is written over those diagonals: no inner loop over
+    /// predecessors, no forbidden entry ever touched.
     fn e_step_scaled(
         &self,
         seq: &Sequence,
         ws: &mut Workspace,
         stats: &mut crate::train::Stats,
-        keep_gamma: bool,
     ) -> Option<f64> {
         let n = self.n_states();
         let t_len = seq.len();
@@ -302,12 +364,26 @@ impl Hmm {
                 v.resize(tn, 0.0);
             }
         }
-        if ws.shift.len() < t_len {
-            ws.shift.resize(t_len, 0.0);
+        for v in [&mut ws.shift, &mut ws.scale] {
+            if v.len() < t_len {
+                v.resize(t_len, 0.0);
+            }
         }
-        if ws.scale.len() < t_len {
-            ws.scale.resize(t_len, 0.0);
+        if ws.w.len() < n + 2 {
+            ws.w.resize(n + 2, 0.0);
         }
+        let diag = |k: usize| -> Vec<f64> {
+            (0..n + 2)
+                .map(|i| {
+                    if i + k < n {
+                        self.trans[i * n + i + k]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let (stay, next, skip) = (diag(0), diag(1), diag(2));
         let Workspace {
             log_b,
             b,
@@ -315,6 +391,9 @@ impl Hmm {
             alpha,
             beta,
             scale,
+            w,
+            gamma,
+            cols,
             ..
         } = ws;
         for t in 0..t_len {
@@ -325,22 +404,22 @@ impl Hmm {
                 *o = (l - m).exp();
             }
         }
-        let trans = &self.trans;
         // Forward, normalised per frame: α̂_t = α_t / Π c.
         alpha[0] = b[0];
-        for a in &mut alpha[1..n] {
-            *a = 0.0;
-        }
+        alpha[1..n].iter_mut().for_each(|a| *a = 0.0);
         let mut ll = 0.0;
         for t in 0..t_len {
             if t > 0 {
                 let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
-                for j in 0..n {
-                    let mut acc = 0.0;
-                    for i in j.saturating_sub(2)..=j {
-                        acc += prev[i] * trans[i * n + j];
-                    }
-                    cur[j] = acc * b[t * n + j];
+                let bt = &b[t * n..(t + 1) * n];
+                cur[0] = prev[0] * stay[0] * bt[0];
+                if n > 1 {
+                    cur[1] = (prev[1] * stay[1] + prev[0] * next[0]) * bt[1];
+                }
+                for j in 2..n {
+                    cur[j] =
+                        (prev[j] * stay[j] + prev[j - 1] * next[j - 1] + prev[j - 2] * skip[j - 2])
+                            * bt[j];
                 }
             }
             let cur = &mut alpha[t * n..(t + 1) * n];
@@ -349,70 +428,69 @@ impl Hmm {
                 return None;
             }
             let inv = 1.0 / c;
-            for a in cur.iter_mut() {
-                *a *= inv;
-            }
+            cur.iter_mut().for_each(|a| *a *= inv);
             scale[t] = c;
             ll += c.ln() + shift[t];
         }
-        // Backward with the same scales.
-        for v in &mut beta[(t_len - 1) * n..tn] {
-            *v = 1.0;
-        }
+        // Backward with the same scales; w = b_{t+1} ⊙ β̂_{t+1}, zero-padded past N.
+        beta[(t_len - 1) * n..tn].iter_mut().for_each(|v| *v = 1.0);
         for t in (0..t_len - 1).rev() {
-            let (cur, next) = beta[t * n..(t + 2) * n].split_at_mut(n);
-            let inv = 1.0 / scale[t + 1];
+            let (cur, nb) = beta[t * n..(t + 2) * n].split_at_mut(n);
             let bn = &b[(t + 1) * n..(t + 2) * n];
+            for j in 0..n {
+                w[j] = bn[j] * nb[j];
+            }
+            let inv = 1.0 / scale[t + 1];
             for i in 0..n {
-                let mut acc = 0.0;
-                for j in i..(i + 3).min(n) {
-                    acc += trans[i * n + j] * bn[j] * next[j];
-                }
-                let v = acc * inv;
-                if !v.is_finite() {
-                    return None;
-                }
-                cur[i] = v;
+                cur[i] = (stay[i] * w[i] + next[i] * w[i + 1] + skip[i] * w[i + 2]) * inv;
             }
         }
-        // Check every γ normaliser before touching `stats`, so a fallback starts clean.
-        for t in 0..t_len {
-            let norm: f64 = (0..n).map(|i| alpha[t * n + i] * beta[t * n + i]).sum();
-            if !(norm > 1e-290 && norm.is_finite()) {
-                return None;
-            }
+        if !beta[..tn].iter().all(|v| v.is_finite()) {
+            return None;
         }
-        // Expected counts. ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}.
-        let d = self.dim;
+        // Expected counts, gathered locally so that a fallback leaves `stats` untouched.
+        // γ_t(i) = α̂_t(i) β̂_t(i) / Σ_i α̂_t(i) β̂_t(i), stored state-major;
+        // ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}, summed on the diagonals.
+        if gamma.len() < tn {
+            gamma.resize(tn, 0.0);
+        }
+        let mut xi = [stay.clone(), next.clone(), skip.clone()];
+        xi.iter_mut()
+            .for_each(|v| v.iter_mut().for_each(|x| *x = 0.0));
         for t in 0..t_len {
             let a_row = &alpha[t * n..(t + 1) * n];
             let b_row = &beta[t * n..(t + 1) * n];
-            let norm: f64 = (0..n).map(|i| a_row[i] * b_row[i]).sum();
-            let inv = 1.0 / norm;
-            let x = seq.frame(t);
+            let z: f64 = a_row.iter().zip(b_row).map(|(a, b)| a * b).sum();
+            if !(z > 1e-290 && z.is_finite()) {
+                return None;
+            }
+            let inv = 1.0 / z;
             for i in 0..n {
-                let g = a_row[i] * b_row[i] * inv;
-                stats.add_frame(i, g, x, d);
+                gamma[i * t_len + t] = a_row[i] * b_row[i] * inv;
             }
             if t + 1 < t_len {
-                let inv_c = 1.0 / scale[t + 1];
                 let bn = &b[(t + 1) * n..(t + 2) * n];
-                let betan = &beta[(t + 1) * n..(t + 2) * n];
+                let nb = &beta[(t + 1) * n..(t + 2) * n];
+                for j in 0..n {
+                    w[j] = bn[j] * nb[j];
+                }
+                let inv_c = 1.0 / scale[t + 1];
                 for i in 0..n {
                     let ai = a_row[i] * inv_c;
-                    for j in i..(i + 3).min(n) {
-                        stats.trans[i * n + j] += ai * trans[i * n + j] * bn[j] * betan[j];
-                    }
-                }
-            }
-            if keep_gamma {
-                // Store normalised γ in place of α̂ so the caller can read it back.
-                let (a_row, b_row) = (&mut alpha[t * n..(t + 1) * n], &beta[t * n..(t + 1) * n]);
-                for i in 0..n {
-                    a_row[i] = a_row[i] * b_row[i] * inv;
+                    xi[0][i] += ai * stay[i] * w[i];
+                    xi[1][i] += ai * next[i] * w[i + 1];
+                    xi[2][i] += ai * skip[i] * w[i + 2];
                 }
             }
         }
+        for i in 0..n {
+            for (k, x) in xi.iter().enumerate() {
+                if i + k < n {
+                    stats.trans[i * n + i + k] += x[i];
+                }
+            }
+        }
+        stats.accumulate(&gamma[..tn], &cols[..self.dim * t_len], t_len);
         stats.log_likelihood += ll;
         stats.sequences += 1;
         Some(ll)
@@ -429,18 +507,27 @@ impl Hmm {
         let t_len = seq.len();
         let ll = self.forward_log(t_len, ws);
         self.backward_log(t_len, ws);
-        let d = self.dim;
+        let tn = t_len * n;
+        if ws.gamma.len() < tn {
+            ws.gamma.resize(tn, 0.0);
+        }
         let Workspace {
-            log_b, alpha, beta, ..
+            log_b,
+            alpha,
+            beta,
+            gamma,
+            cols,
+            ..
         } = ws;
+        let mut row = vec![0.0; n];
         for t in 0..t_len {
-            let x = seq.frame(t);
             // Renormalise γ per frame, as hmmlearn does.
-            let row: Vec<f64> = (0..n).map(|i| alpha[t * n + i] + beta[t * n + i]).collect();
+            for i in 0..n {
+                row[i] = alpha[t * n + i] + beta[t * n + i];
+            }
             let z = log_sum(&row);
             for i in 0..n {
-                let g = (row[i] - z).exp();
-                stats.add_frame(i, g, x, d);
+                gamma[i * t_len + t] = (row[i] - z).exp();
             }
             if t + 1 < t_len {
                 for i in 0..n {
@@ -456,10 +543,8 @@ impl Hmm {
                     }
                 }
             }
-            for i in 0..n {
-                alpha[t * n + i] = (row[i] - z).exp();
-            }
         }
+        stats.accumulate(&gamma[..tn], &cols[..self.dim * t_len], t_len);
         stats.log_likelihood += ll;
         stats.sequences += 1;
         ll
@@ -468,5 +553,10 @@ impl Hmm {
 
 fn collect_gamma(ws: &Workspace, t_len: usize, n: usize, out: &mut Vec<f64>) {
     out.clear();
-    out.extend_from_slice(&ws.alpha[..t_len * n]);
+    out.resize(t_len * n, 0.0);
+    for i in 0..n {
+        for t in 0..t_len {
+            out[t * n + i] = ws.gamma[i * t_len + t];
+        }
+    }
 }

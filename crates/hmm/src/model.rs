@@ -416,7 +416,7 @@ pub(crate) fn project_floor(
     for i in 0..d {
         shifted[i * d + i] -= lambda;
     }
-    if Gaussian::new(vec![0.0; d], shifted, CovarianceType::Full, 0).is_ok() {
+    if crate::gaussian::is_positive_definite(&shifted, d) {
         return cov;
     }
     clip_eigenvalues(&cov, d, lambda)

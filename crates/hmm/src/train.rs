@@ -8,10 +8,10 @@ use crate::{
     CovarianceFloor, CovarianceType, Gaussian, Hmm, HmmConfig, HmmError, Result, Sequence,
 };
 
-/// Posterior weights below this are not accumulated into the M-step sums. Each skipped
-/// frame changes a state's moments by at most 1e-14 of a frame, far below the 1e-9 relative
-/// agreement with hmmlearn, and the left-to-right structure leaves most (t, state) pairs
-/// below it, which roughly halves the cost of an iteration.
+/// A state's M-step sums run over the window of frames between the first and the last
+/// where its posterior reaches this value (all frames inside the window count). Outside the
+/// window every frame weighs less than 1e-14, far below the 1e-9 relative agreement with
+/// hmmlearn, and in a left-to-right model the window is a short stretch of the sequence.
 const GAMMA_SKIP: f64 = 1e-14;
 
 /// What one training run did.
@@ -81,31 +81,67 @@ impl Stats {
         self.sequences = 0;
     }
 
-    #[inline]
-    pub(crate) fn add_frame(&mut self, i: usize, g: f64, x: &[f64], d: usize) {
-        if g < GAMMA_SKIP {
-            return;
-        }
-        self.post[i] += g;
-        let o = &mut self.obs[i * d..(i + 1) * d];
-        for (a, b) in o.iter_mut().zip(x) {
-            *a += g * b;
-        }
-        let o2 = &mut self.obs2[i * d * d..(i + 1) * d * d];
-        if self.diag_only {
-            for (k, xk) in x.iter().enumerate() {
-                o2[k * d + k] += g * xk * xk;
+    /// Adds one sequence's posteriors. `gamma` is state-major (N×T), `cols` the sequence
+    /// dimension-major (D×T). Each state only sums over the window of frames where its
+    /// posterior reaches [`GAMMA_SKIP`] — in a left-to-right model a short stretch of the
+    /// sequence — and the sums run over contiguous frames, so they vectorise.
+    pub(crate) fn accumulate(&mut self, gamma: &[f64], cols: &[f64], t_len: usize) {
+        let d = self.obs.len() / self.post.len();
+        for (i, g) in gamma.chunks_exact(t_len).enumerate() {
+            let Some(lo) = g.iter().position(|&v| v >= GAMMA_SKIP) else {
+                continue;
+            };
+            let hi = t_len - g.iter().rev().position(|&v| v >= GAMMA_SKIP).unwrap_or(0);
+            let gw = &g[lo..hi];
+            self.post[i] += gw.iter().sum::<f64>();
+            let col = |j: usize| &cols[j * t_len + lo..j * t_len + hi];
+            for j in 0..d {
+                self.obs[i * d + j] += dot(gw, col(j));
             }
-        } else {
-            for (r, xr) in x.iter().enumerate() {
-                let gx = g * xr;
-                let row = &mut o2[r * d..r * d + r + 1];
-                for (a, xc) in row.iter_mut().zip(x) {
-                    *a += gx * xc;
+            let o2 = &mut self.obs2[i * d * d..(i + 1) * d * d];
+            for r in 0..d {
+                let xr = col(r);
+                for c in 0..=r {
+                    if self.diag_only && r != c {
+                        continue;
+                    }
+                    let xc = col(c);
+                    let mut acc = [0.0f64; 4];
+                    let mut k = 0;
+                    while k + 4 <= gw.len() {
+                        for l in 0..4 {
+                            acc[l] += gw[k + l] * xr[k + l] * xc[k + l];
+                        }
+                        k += 4;
+                    }
+                    let mut tail = 0.0;
+                    for k in k..gw.len() {
+                        tail += gw[k] * xr[k] * xc[k];
+                    }
+                    o2[r * d + c] += (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
                 }
             }
         }
     }
+}
+
+/// Σ a_k b_k with four independent accumulators (vectorises; rounding differs from a
+/// sequential sum only in the last bits).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut k = 0;
+    while k + 4 <= a.len() {
+        for l in 0..4 {
+            acc[l] += a[k + l] * b[k + l];
+        }
+        k += 4;
+    }
+    let mut tail = 0.0;
+    for k in k..a.len() {
+        tail += a[k] * b[k];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 impl Hmm {
