@@ -205,13 +205,28 @@ impl<T> NodeHandle<T> {
         }
     }
 
-    /// Asks the node to stop and waits up to `timeout` for it. A process that does not stop
-    /// in time is killed and reported as [`Error::Timeout`].
+    /// Asks the node to stop and waits up to `timeout` for it; returns a thread body's value.
+    /// A process that does not stop in time is killed, a thread is left detached; both are
+    /// reported as [`Error::Timeout`]. A process that exited non-zero or by a signal is
+    /// [`Error::NodeDied`], a thread body's error [`Error::NodeFailed`].
     pub fn stop(mut self, timeout: Duration) -> Result<Option<T>> {
         self.stop.request();
         let name = self.name.clone();
         match &mut self.kind {
             HandleKind::Thread(join, done) => {
+                let clock = WallClock::new();
+                let deadline =
+                    clock.now_ns() + u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
+                while join.as_ref().is_some_and(|j| !j.is_finished()) {
+                    if clock.now_ns() >= deadline {
+                        // The thread is left running detached: threads cannot be killed.
+                        return Err(Error::Timeout {
+                            what: format!("node thread {name:?} to stop"),
+                            waited: timeout,
+                        });
+                    }
+                    std::thread::sleep(Duration::from_millis(2));
+                }
                 if let Some(j) = join.take() {
                     *done = Some(match j.join() {
                         Ok(Ok(v)) => Ok(v),
