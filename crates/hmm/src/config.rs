@@ -52,6 +52,7 @@ impl Default for CovarianceFloor {
 /// | `tolerance` | `None` | stop when the per-frame log-likelihood gains less than this; `None` runs all iterations | > 0 |
 /// | `min_sequence_len` | 2 | shorter training sequences are rejected | ≥ 1 |
 /// | `min_state_weight` | 1e-3 | a state whose expected frame count is below this keeps its previous parameters | > 0 |
+/// | `threads` | 1 | worker threads for the E-step; the result is bit-identical for every value | ≥ 1 |
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HmmConfig {
     pub(crate) n_states: usize,
@@ -63,6 +64,12 @@ pub struct HmmConfig {
     pub(crate) tolerance: Option<f64>,
     pub(crate) min_sequence_len: usize,
     pub(crate) min_state_weight: f64,
+    #[serde(default = "one")]
+    pub(crate) threads: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Default for HmmConfig {
@@ -77,6 +84,7 @@ impl Default for HmmConfig {
             tolerance: None,
             min_sequence_len: 2,
             min_state_weight: 1e-3,
+            threads: 1,
         }
     }
 }
@@ -140,6 +148,10 @@ impl HmmConfig {
     pub fn min_state_weight(&self) -> f64 {
         self.min_state_weight
     }
+    /// E-step worker threads.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
 
     pub(crate) fn validate(&self) -> Result<()> {
         let bad = |name, reason: &str| {
@@ -172,6 +184,9 @@ impl HmmConfig {
         }
         if !(self.min_state_weight.is_finite() && self.min_state_weight > 0.0) {
             return bad("min_state_weight", "must be finite and > 0");
+        }
+        if self.threads == 0 {
+            return bad("threads", "must be at least 1");
         }
         Ok(())
     }
@@ -226,6 +241,11 @@ impl HmmConfigBuilder {
     /// Expected frame count under which a state keeps its parameters.
     pub fn min_state_weight(mut self, w: f64) -> Self {
         self.0.min_state_weight = w;
+        self
+    }
+    /// E-step worker threads (results do not depend on it).
+    pub fn threads(mut self, n: usize) -> Self {
+        self.0.threads = n;
         self
     }
     /// Validates and returns the configuration.

@@ -68,6 +68,20 @@ impl Stats {
         }
     }
 
+    fn merge(&mut self, o: &Stats) {
+        for (a, b) in [
+            (&mut self.post, &o.post),
+            (&mut self.obs, &o.obs),
+            (&mut self.obs2, &o.obs2),
+            (&mut self.trans, &o.trans),
+        ] {
+            a.iter_mut().zip(b.iter()).for_each(|(x, y)| *x += y);
+        }
+        self.log_likelihood += o.log_likelihood;
+        self.sequences += o.sequences;
+        self.fallbacks += o.fallbacks;
+    }
+
     fn clear(&mut self) {
         for v in [
             &mut self.post,
@@ -79,6 +93,7 @@ impl Stats {
         }
         self.log_likelihood = 0.0;
         self.sequences = 0;
+        self.fallbacks = 0;
     }
 
     /// Adds one sequence's posteriors. `gamma` is state-major (N×T), `cols` the sequence
@@ -144,6 +159,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// Sequences per E-step work unit.
+const E_STEP_CHUNK: usize = 4;
+
 impl Hmm {
     /// Segment initialisation followed by Baum-Welch: the whole training recipe.
     pub fn fit(config: HmmConfig, sequences: &[&Sequence]) -> Result<(Hmm, FitReport)> {
@@ -163,9 +181,18 @@ impl Hmm {
             });
         }
         let frames: usize = sequences.iter().map(|s| s.len()).sum();
-        let mut ws = Workspace::new();
-        let mut stats = Stats::new(self.n_states(), self.dim);
-        stats.diag_only = self.config.covariance == CovarianceType::Diagonal;
+        let blank = {
+            let mut st = Stats::new(self.n_states(), self.dim);
+            st.diag_only = self.config.covariance == CovarianceType::Diagonal;
+            st
+        };
+        // Sequences are processed in fixed chunks whose statistics are merged in chunk order,
+        // so the rounding, and hence every parameter, is the same for any thread count.
+        let chunks: Vec<&[&Sequence]> = sequences.chunks(E_STEP_CHUNK).collect();
+        let threads = self.config.threads.min(chunks.len()).max(1);
+        let mut chunk_stats = vec![blank.clone(); chunks.len()];
+        let mut workspaces = vec![Workspace::new(); threads];
+        let mut stats = blank.clone();
         let mut report = FitReport {
             iterations: 0,
             log_likelihood: Vec::with_capacity(max_iterations),
@@ -178,10 +205,12 @@ impl Hmm {
             frames,
         };
         for _ in 0..max_iterations {
+            self.e_step_chunks(&chunks, &mut chunk_stats, &mut workspaces);
             stats.clear();
-            for s in sequences {
-                self.e_step(s, &mut ws, &mut stats, None);
+            for st in &chunk_stats {
+                stats.merge(st);
             }
+            report.log_space_fallbacks += stats.fallbacks;
             let ll = stats.log_likelihood;
             if !ll.is_finite() {
                 // Only reachable if a sequence is impossible under the model, which finite,
@@ -204,13 +233,13 @@ impl Hmm {
                 break;
             }
         }
-        report.log_space_fallbacks = stats.fallbacks;
-        let mut total = 0.0;
         let mut occ = vec![0.0; self.n_states()];
+        self.e_step_chunks(&chunks, &mut chunk_stats, &mut workspaces);
         stats.clear();
-        for s in sequences {
-            total += self.e_step(s, &mut ws, &mut stats, None);
+        for st in &chunk_stats {
+            stats.merge(st);
         }
+        let total = stats.log_likelihood;
         for (o, p) in occ.iter_mut().zip(&stats.post) {
             *o = p / sequences.len() as f64;
         }
@@ -222,6 +251,39 @@ impl Hmm {
         }
         report.final_log_likelihood = total;
         Ok(report)
+    }
+
+    /// E-step over every chunk, on up to `workspaces.len()` threads.
+    fn e_step_chunks(&self, chunks: &[&[&Sequence]], chunk_stats: &mut [Stats], workspaces: &mut [Workspace]) {
+        for st in chunk_stats.iter_mut() {
+            st.clear();
+        }
+        let run = |chunk: &[&Sequence], st: &mut Stats, ws: &mut Workspace| {
+            for s in chunk {
+                self.e_step(s, ws, st, None);
+            }
+        };
+        if workspaces.len() <= 1 {
+            let ws = &mut workspaces[0];
+            for (c, st) in chunks.iter().zip(chunk_stats.iter_mut()) {
+                run(c, st, ws);
+            }
+            return;
+        }
+        let t = workspaces.len();
+        std::thread::scope(|scope| {
+            let mut per_thread: Vec<Vec<(&[&Sequence], &mut Stats)>> = (0..t).map(|_| Vec::new()).collect();
+            for (k, (c, st)) in chunks.iter().zip(chunk_stats.iter_mut()).enumerate() {
+                per_thread[k % t].push((c, st));
+            }
+            for (jobs, ws) in per_thread.into_iter().zip(workspaces.iter_mut()) {
+                scope.spawn(move || {
+                    for (c, st) in jobs {
+                        run(c, st, ws);
+                    }
+                });
+            }
+        });
     }
 
     /// The M-step: plain maximum likelihood (as hmmlearn with zero priors), forbidden
