@@ -104,25 +104,45 @@ fn bench(c: &mut Criterion) {
     );
 }
 
-/// Mean time of `f` over about 0.3 s, printed against the frame budget.
+/// Time per call of `f`, printed against the frame budget: the median and the best of
+/// ~300 ms of batches (the best is what the code costs on an idle core; the machine is shared).
 #[allow(clippy::disallowed_methods)] // Benchmarks may read the wall clock (clippy.toml).
 fn budget(name: &str, mut f: impl FnMut()) {
     let start = std::time::Instant::now();
-    let mut n = 0u64;
+    let mut per_call = Vec::new();
     while start.elapsed() < Duration::from_millis(300) {
+        let t = std::time::Instant::now();
         for _ in 0..16 {
             f();
         }
-        n += 16;
+        per_call.push(t.elapsed().as_nanos() as f64 / 16.0);
     }
-    let ns = start.elapsed().as_nanos() as f64 / n as f64;
+    per_call.sort_by(f64::total_cmp);
+    let median = per_call[per_call.len() / 2];
+    let best = per_call[0];
     println!(
-        "frame budget: {name:<40} {ns:>10.1} ns = {:.4} % of 8.33 ms",
-        100.0 * ns / FRAME_BUDGET_NS
+        "frame budget: {name:<44} median {median:>10.1} ns = {:.4} % of 8.33 ms (best {best:.1} ns)",
+        100.0 * median / FRAME_BUDGET_NS
     );
 }
 
 fn report_budget(_: &mut Criterion) {
+    let (sel, goal) = selector(32);
+    let s = sel.condition_grid().cell(&START).expect("cell");
+    let e = sel.forward().human().get(s, 1).expect("entry");
+    budget("  part: discretise s_t (9-D)", || {
+        black_box(sel.condition_grid().cell(black_box(&START)).expect("cell"));
+    });
+    budget("  part: subgoal proposal", || {
+        black_box(
+            sel.sequence()
+                .propose(s, &goal, 8, 4096)
+                .expect("same grid"),
+        );
+    });
+    budget("  part: P(next in goal), one 23-cell entry", || {
+        black_box(e.histogram().mass_in(goal.region()).expect("same grid"));
+    });
     for n in [8u32, 32, 256] {
         let (sel, goal) = selector(n);
         budget(&format!("one selection over {n} actions"), || {

@@ -170,18 +170,13 @@ impl PriorModel {
     }
 }
 
-/// P(a | context) = (n_a + β) / (N + β·k) over `k` known actions, or 1/k without counts.
-/// May be 0 (β = 0 and n_a = 0); callers floor its log.
+/// P(a | context) = (n_a + β) / (N + β·k) over `k` known actions, given the action's count
+/// `n_a` in `counts`, or 1/k without counts. May be 0 (β = 0 and n_a = 0); callers floor its log.
 #[inline]
-pub(crate) fn smoothed(
-    counts: Option<&ActionCounts>,
-    action: ActionId,
-    beta: f64,
-    k: usize,
-) -> f64 {
+pub(crate) fn smoothed(counts: Option<&ActionCounts>, n_a: u64, beta: f64, k: usize) -> f64 {
     let k = k.max(1) as f64;
     match counts {
-        Some(c) if c.total > 0 => (c.count(action) as f64 + beta) / (c.total as f64 + beta * k),
+        Some(c) if c.total > 0 => (n_a as f64 + beta) / (c.total as f64 + beta * k),
         _ => 1.0 / k,
     }
 }
@@ -254,9 +249,9 @@ mod tests {
         let (src, c) = p.context(s, g, true);
         assert_eq!(src, PriorSource::StateGoal);
         // (3 + 1) / (4 + 1·3) over three known actions.
-        assert_relative_eq!(smoothed(c, 10, 1.0, 3), 4.0 / 7.0);
-        assert_relative_eq!(smoothed(c, 30, 1.0, 3), 1.0 / 7.0);
-        assert_eq!(smoothed(c, 30, 0.0, 3), 0.0);
+        assert_relative_eq!(smoothed(c, c.map_or(0, |c| c.count(10)), 1.0, 3), 4.0 / 7.0);
+        assert_relative_eq!(smoothed(c, 0, 1.0, 3), 1.0 / 7.0);
+        assert_eq!(smoothed(c, 0, 0.0, 3), 0.0);
     }
 
     #[test]
@@ -271,7 +266,7 @@ mod tests {
             p.context(elsewhere, GoalKey::Id(1), true).0,
             PriorSource::Uniform
         );
-        assert_relative_eq!(smoothed(None, 10, 1.0, 4), 0.25);
+        assert_relative_eq!(smoothed(None, 0, 1.0, 4), 0.25);
     }
 
     #[test]

@@ -119,9 +119,9 @@ impl BayesSelector {
     ) -> Result<Self> {
         Self::from_parts(
             config,
-            ForwardModel::new(condition.clone(), outcome),
+            ForwardModel::new(condition.clone(), outcome.clone()),
             PriorModel::new(condition.clone()),
-            StateSequenceModel::new(condition),
+            StateSequenceModel::new(condition.clone(), outcome.clone())?,
             [],
         )
     }
@@ -145,10 +145,9 @@ impl BayesSelector {
                 outcome: o.dims(),
             });
         }
-        if prior.grid() != c || sequence.grid() != c {
+        if prior.grid() != c || sequence.grid() != c || sequence.outcome_grid() != o {
             return Err(Error::Corrupt {
-                what: "prior, state sequence and forward model use different condition grids"
-                    .into(),
+                what: "prior, state sequence and forward model use different grids".into(),
             });
         }
         let mut actions: BTreeSet<ActionId> = actions.into_iter().collect();
@@ -368,13 +367,8 @@ impl BayesSelector {
                 },
             }
         } else {
-            self.sequence.propose(
-                s,
-                goal,
-                self.outcome_grid(),
-                cfg.max_plan_steps,
-                cfg.max_plan_nodes,
-            )?
+            self.sequence
+                .propose(s, goal, cfg.max_plan_steps, cfg.max_plan_nodes)?
         };
         let subgoal;
         let (region, kernel): (&Region, Option<&Kernel>) = match target {
@@ -388,6 +382,9 @@ impl BayesSelector {
         let k = self.actions.len();
         let mut human = self.forward.human().actions_at(s).peekable();
         let mut robot = self.forward.robot().actions_at(s).peekable();
+        // The prior counts are sorted by action too: walk them alongside instead of a lookup
+        // per action.
+        let mut prior_iter = prior_counts.into_iter().flat_map(|c| c.iter()).peekable();
         let mut scores = Vec::with_capacity(k);
         let mut skipped = Vec::new();
         for &a in &self.actions {
@@ -425,15 +422,17 @@ impl BayesSelector {
                     UnseenPolicy::LogProb(v) => (v, None, 0.0, 0.0, false),
                 },
             };
+            while prior_iter.next_if(|(b, _)| *b < a).is_some() {}
+            let n_a = prior_iter.next_if(|(b, _)| *b == a).map_or(0, |(_, n)| n);
             let (log_prior, p_floor) = floored_ln(
-                smoothed(prior_counts, a, cfg.prior_pseudo_count, k),
+                smoothed(prior_counts, n_a, cfg.prior_pseudo_count, k),
                 cfg.log_floor,
             );
             scores.push(ActionScore {
                 action: a,
                 log_prior,
                 prior_source,
-                prior_count: prior_counts.map_or(0, |c| c.count(a)),
+                prior_count: n_a,
                 prior_total: prior_counts.map_or(0, |c| c.total()),
                 log_forward,
                 forward_source,
@@ -459,9 +458,14 @@ impl BayesSelector {
             }
         }
         let max = scores[best].score;
-        let z: f64 = scores.iter().map(|sc| (sc.score - max).exp()).sum();
+        let mut z = 0.0;
         for sc in &mut scores {
-            sc.posterior = (sc.score - max).exp() / z;
+            // One exp per action (it is the costliest step of a selection after the sums).
+            sc.posterior = (sc.score - max).exp();
+            z += sc.posterior;
+        }
+        for sc in &mut scores {
+            sc.posterior /= z;
         }
         let map_action = scores[best].action;
         let action = match mode {

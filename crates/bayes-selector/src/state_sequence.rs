@@ -43,17 +43,28 @@ pub enum Target {
     },
 }
 
-/// Successor counts of one state cell.
+/// Successor counts of one state cell, sorted by cell, each with its centre's outcome cell
+/// (derived, not serialised) so the goal test during the search is one region lookup.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "Vec<(CellKey, u64)>", into = "Vec<(CellKey, u64)>")]
 struct Successors {
     total: u64,
-    next: BTreeMap<CellKey, u64>,
+    /// The outcome cell of the state's own centre (derived, not serialised).
+    centre: Option<CellKey>,
+    next: Vec<Successor>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Successor {
+    cell: CellKey,
+    count: u64,
+    /// The outcome cell of this condition cell's centre (`None` if off the outcome grid).
+    centre: Option<CellKey>,
 }
 
 impl From<Successors> for Vec<(CellKey, u64)> {
     fn from(s: Successors) -> Self {
-        s.next.into_iter().collect()
+        s.next.into_iter().map(|n| (n.cell, n.count)).collect()
     }
 }
 
@@ -63,11 +74,17 @@ impl TryFrom<Vec<(CellKey, u64)>> for Successors {
     fn try_from(v: Vec<(CellKey, u64)>) -> Result<Self> {
         let mut s = Self::default();
         for (c, n) in v {
-            if n == 0 || s.next.insert(c, n).is_some() {
+            if n == 0 || s.next.last().is_some_and(|l| l.cell >= c) {
                 return Err(Error::Corrupt {
-                    what: "state-sequence count is zero or repeated".into(),
+                    what: "state-sequence counts must be > 0 and sorted by cell".into(),
                 });
             }
+            s.next.push(Successor {
+                cell: c,
+                count: n,
+                centre: None,
+            });
+            // `centre` fields are filled in by the model, which knows the grids.
             s.total = s.total.checked_add(n).ok_or_else(|| Error::Corrupt {
                 what: "state-sequence counts overflow".into(),
             })?;
@@ -76,28 +93,51 @@ impl TryFrom<Vec<(CellKey, u64)>> for Successors {
     }
 }
 
-/// Transition counts between condition-grid cells.
+/// Transition counts between condition-grid cells; goals are tested on the outcome grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "SequenceRepr", into = "SequenceRepr")]
 pub struct StateSequenceModel {
     grid: Discretizer,
+    outcome: Discretizer,
     transitions: BTreeMap<CellKey, Successors>,
 }
 
 impl StateSequenceModel {
-    /// An empty model over `grid` (the forward model's condition grid).
-    #[must_use]
-    pub fn new(grid: Discretizer) -> Self {
-        Self {
-            grid,
-            transitions: BTreeMap::new(),
+    /// An empty model over `grid` (the forward model's condition grid) whose subgoal search
+    /// tests goals on `outcome` (the forward model's outcome grid).
+    ///
+    /// # Errors
+    /// [`Error::GridMismatch`] if the grids have different dimensions.
+    pub fn new(grid: Discretizer, outcome: Discretizer) -> Result<Self> {
+        if outcome.dims() != grid.dims() {
+            return Err(Error::GridMismatch {
+                condition: grid.dims(),
+                outcome: outcome.dims(),
+            });
         }
+        Ok(Self {
+            grid,
+            outcome,
+            transitions: BTreeMap::new(),
+        })
     }
 
-    /// The grid.
+    /// The grid of states.
     #[must_use]
     pub fn grid(&self) -> &Discretizer {
         &self.grid
+    }
+
+    /// The grid goals are tested on.
+    #[must_use]
+    pub fn outcome_grid(&self) -> &Discretizer {
+        &self.outcome
+    }
+
+    /// The outcome cell of `c`'s centre.
+    fn centre_cell(&self, c: CellKey, buf: &mut [f64]) -> Option<CellKey> {
+        self.grid.centre_into(c, buf).ok()?;
+        self.outcome.cell(buf).ok()
     }
 
     /// Whether no transition was recorded.
@@ -113,8 +153,24 @@ impl StateSequenceModel {
     pub fn observe(&mut self, s: &[f64], s_next: &[f64]) -> Result<(CellKey, CellKey)> {
         let a = self.grid.cell(s)?;
         let b = self.grid.cell(s_next)?;
-        let e = self.transitions.entry(a).or_default();
-        *e.next.entry(b).or_insert(0) += 1;
+        let mut buf = vec![0.0; self.grid.dims()];
+        let centre = self.centre_cell(b, &mut buf);
+        let own = self.centre_cell(a, &mut buf);
+        let e = self.transitions.entry(a).or_insert_with(|| Successors {
+            centre: own,
+            ..Successors::default()
+        });
+        match e.next.binary_search_by_key(&b, |n| n.cell) {
+            Ok(i) => e.next[i].count += 1,
+            Err(i) => e.next.insert(
+                i,
+                Successor {
+                    cell: b,
+                    count: 1,
+                    centre,
+                },
+            ),
+        }
         e.total += 1;
         Ok((a, b))
     }
@@ -123,35 +179,30 @@ impl StateSequenceModel {
     pub fn successors(&self, s: CellKey) -> impl Iterator<Item = (CellKey, f64)> + '_ {
         self.transitions.get(&s).into_iter().flat_map(|e| {
             let t = e.total as f64;
-            e.next.iter().map(move |(c, n)| (*c, *n as f64 / t))
+            e.next.iter().map(move |n| (n.cell, n.count as f64 / t))
         })
-    }
-
-    /// Whether the centre of cell `c` of this grid falls in `goal`'s region on `outcome`.
-    fn in_goal(&self, c: CellKey, goal: &Goal, outcome: &Discretizer, buf: &mut [f64]) -> bool {
-        self.grid.centre_into(c, buf).is_ok()
-            && outcome.cell(buf).is_ok_and(|o| goal.region().contains(o))
     }
 
     /// The next subgoal from cell `s` towards `goal`: the first step of the most probable known
     /// path (max Π P(s_{k+1}|s_k), a uniform-cost search over −ln P) of at most `max_steps`
-    /// steps, expanding at most `max_nodes` states. Ties break on cell order, so the answer
-    /// is deterministic.
+    /// steps, expanding at most `max_nodes` states beyond `s` (dead ends are free). Ties break
+    /// on cell order, so the answer is deterministic. A goal contains a state cell when it
+    /// contains the outcome cell of the state cell's centre.
     ///
     /// # Errors
-    /// [`Error::GridMismatch`] if `outcome` has other dimensions than this grid.
+    /// [`Error::GoalGridMismatch`] if `goal` is not on the outcome grid.
     pub fn propose(
         &self,
         s: CellKey,
         goal: &Goal,
-        outcome: &Discretizer,
         max_steps: u32,
         max_nodes: u32,
     ) -> Result<Target> {
-        if outcome.dims() != self.grid.dims() {
-            return Err(Error::GridMismatch {
-                condition: self.grid.dims(),
-                outcome: outcome.dims(),
+        let region = goal.region();
+        if region.layout() != self.outcome.layout() {
+            return Err(Error::GoalGridMismatch {
+                goal_dims: region.layout().dims(),
+                grid_dims: self.outcome.dims(),
             });
         }
         if max_steps == 0 {
@@ -159,10 +210,38 @@ impl StateSequenceModel {
                 reason: Collapse::OneStepTask,
             });
         }
-        let mut buf = vec![0.0; self.grid.dims()];
-        if self.in_goal(s, goal, outcome, &mut buf) {
+        let Some(from) = self.transitions.get(&s) else {
+            let mut buf = vec![0.0; self.grid.dims()];
+            let reason = if self
+                .centre_cell(s, &mut buf)
+                .is_some_and(|o| region.contains(o))
+            {
+                Collapse::AlreadyInGoal
+            } else {
+                Collapse::NoKnownPath
+            };
+            return Ok(Target::Goal { reason });
+        };
+        if from.centre.is_some_and(|o| region.contains(o)) {
             return Ok(Target::Goal {
                 reason: Collapse::AlreadyInGoal,
+            });
+        }
+        // Shortcut for the common one-step case, exact: a path through a non-goal successor
+        // s₁ is at most as probable as P(s₁ | s), so if some successor in the goal is at least
+        // as probable as every successor that can be continued from, the search would pop it
+        // first (ties go to fewer steps).
+        let (mut best_goal, mut best_on) = (0u64, 0u64);
+        for n in &from.next {
+            if n.centre.is_some_and(|o| region.contains(o)) {
+                best_goal = best_goal.max(n.count);
+            } else if max_steps > 1 && n.cell != s && self.transitions.contains_key(&n.cell) {
+                best_on = best_on.max(n.count);
+            }
+        }
+        if best_goal > 0 && best_goal >= best_on {
+            return Ok(Target::Goal {
+                reason: Collapse::NextStepReachesGoal,
             });
         }
         let mut heap = BinaryHeap::new();
@@ -171,13 +250,17 @@ impl StateSequenceModel {
                     cost: f64,
                     steps: u32,
                     first: Option<CellKey>| {
-            for (c, p) in self.successors(from) {
-                heap.push(Reverse(Node {
-                    cost: cost - p.ln(),
-                    steps: steps + 1,
-                    cell: c,
-                    first: first.unwrap_or(c),
-                }));
+            if let Some(e) = self.transitions.get(&from) {
+                let t = e.total as f64;
+                for n in &e.next {
+                    heap.push(Reverse(Node {
+                        cost: cost - (n.count as f64 / t).ln(),
+                        steps: steps + 1,
+                        cell: n.cell,
+                        first: first.unwrap_or(n.cell),
+                        in_goal: n.centre.is_some_and(|o| region.contains(o)),
+                    }));
+                }
             }
         };
         push(&mut heap, s, 0.0, 0, None);
@@ -187,7 +270,7 @@ impl StateSequenceModel {
             if !settled.insert(n.cell) {
                 continue;
             }
-            if self.in_goal(n.cell, goal, outcome, &mut buf) {
+            if n.in_goal {
                 return Ok(if n.steps == 1 {
                     Target::Goal {
                         reason: Collapse::NextStepReachesGoal,
@@ -200,11 +283,12 @@ impl StateSequenceModel {
                     }
                 });
             }
-            expanded += 1;
-            if expanded >= max_nodes {
-                break;
-            }
-            if n.steps < max_steps {
+            // Only states with recorded successors count against the budget: dead ends are free.
+            if n.steps < max_steps && self.transitions.contains_key(&n.cell) {
+                expanded += 1;
+                if expanded > max_nodes {
+                    break;
+                }
                 push(&mut heap, n.cell, n.cost, n.steps, Some(n.first));
             }
         }
@@ -222,6 +306,7 @@ struct Node {
     steps: u32,
     cell: CellKey,
     first: CellKey,
+    in_goal: bool,
 }
 
 impl Ord for Node {
@@ -251,6 +336,7 @@ impl Eq for Node {}
 #[derive(Serialize, Deserialize)]
 struct SequenceRepr {
     grid: Discretizer,
+    outcome: Discretizer,
     transitions: Vec<(CellKey, Successors)>,
 }
 
@@ -258,6 +344,7 @@ impl From<StateSequenceModel> for SequenceRepr {
     fn from(m: StateSequenceModel) -> Self {
         Self {
             grid: m.grid,
+            outcome: m.outcome,
             transitions: m.transitions.into_iter().collect(),
         }
     }
@@ -267,12 +354,17 @@ impl TryFrom<SequenceRepr> for StateSequenceModel {
     type Error = Error;
 
     fn try_from(r: SequenceRepr) -> Result<Self> {
-        let mut m = Self::new(r.grid);
-        for (c, s) in r.transitions {
+        let mut m = Self::new(r.grid, r.outcome)?;
+        let mut buf = vec![0.0; m.grid.dims()];
+        for (c, mut s) in r.transitions {
             let fits = |k: CellKey| m.grid.layout().fits(k);
-            if !fits(c) || !s.next.keys().all(|k| fits(*k)) {
+            if !fits(c) || !s.next.iter().all(|n| fits(n.cell)) {
                 return Err(sparse_histogram::Error::KeyDoesNotFit { key: c.raw() }.into());
             }
+            for n in &mut s.next {
+                n.centre = m.centre_cell(n.cell, &mut buf);
+            }
+            s.centre = m.centre_cell(c, &mut buf);
             if m.transitions.insert(c, s).is_some() {
                 return Err(Error::Corrupt {
                     what: "state-sequence cell stored twice".into(),
@@ -303,7 +395,7 @@ mod tests {
     #[test]
     fn proposes_the_first_step_of_the_most_probable_path() {
         let g = grid();
-        let mut m = StateSequenceModel::new(g.clone());
+        let mut m = StateSequenceModel::new(g.clone(), g.clone()).unwrap();
         // 0 → 1 → 3 (goal) seen twice; 0 → 2 → 3 seen once; 0 → 5 seen three times (dead end).
         for _ in 0..2 {
             m.observe(&[0.5], &[1.5]).unwrap();
@@ -315,7 +407,7 @@ mod tests {
             m.observe(&[0.5], &[5.5]).unwrap();
         }
         let s = g.cell(&[0.5]).unwrap();
-        let t = m.propose(s, &goal_at(&g, 3.5), &g, 8, 100).unwrap();
+        let t = m.propose(s, &goal_at(&g, 3.5), 8, 100).unwrap();
         match t {
             Target::Subgoal {
                 cell,
@@ -334,7 +426,7 @@ mod tests {
     #[test]
     fn collapses_for_one_step_tasks() {
         let g = grid();
-        let mut m = StateSequenceModel::new(g.clone());
+        let mut m = StateSequenceModel::new(g.clone(), g.clone()).unwrap();
         m.observe(&[0.5], &[3.5]).unwrap();
         let s = g.cell(&[0.5]).unwrap();
         let goal = goal_at(&g, 3.5);
@@ -343,21 +435,21 @@ mod tests {
             other => panic!("expected a collapse, got {other:?}"),
         };
         assert_eq!(
-            reason(m.propose(s, &goal, &g, 8, 100).unwrap()),
+            reason(m.propose(s, &goal, 8, 100).unwrap()),
             Collapse::NextStepReachesGoal
         );
         assert_eq!(
-            reason(m.propose(s, &goal, &g, 0, 100).unwrap()),
+            reason(m.propose(s, &goal, 0, 100).unwrap()),
             Collapse::OneStepTask
         );
         let there = g.cell(&[3.5]).unwrap();
         assert_eq!(
-            reason(m.propose(there, &goal, &g, 8, 100).unwrap()),
+            reason(m.propose(there, &goal, 8, 100).unwrap()),
             Collapse::AlreadyInGoal
         );
         let nowhere = goal_at(&g, 9.5);
         assert_eq!(
-            reason(m.propose(s, &nowhere, &g, 8, 100).unwrap()),
+            reason(m.propose(s, &nowhere, 8, 100).unwrap()),
             Collapse::NoKnownPath
         );
     }
@@ -365,7 +457,7 @@ mod tests {
     #[test]
     fn search_depth_is_bounded() {
         let g = grid();
-        let mut m = StateSequenceModel::new(g.clone());
+        let mut m = StateSequenceModel::new(g.clone(), g.clone()).unwrap();
         for i in 0..6 {
             let x = f64::from(i) + 0.5;
             m.observe(&[x], &[x + 1.0]).unwrap();
@@ -373,11 +465,11 @@ mod tests {
         let s = g.cell(&[0.5]).unwrap();
         let goal = goal_at(&g, 6.5);
         assert!(matches!(
-            m.propose(s, &goal, &g, 6, 100).unwrap(),
+            m.propose(s, &goal, 6, 100).unwrap(),
             Target::Subgoal { steps: 6, .. }
         ));
         assert!(matches!(
-            m.propose(s, &goal, &g, 5, 100).unwrap(),
+            m.propose(s, &goal, 5, 100).unwrap(),
             Target::Goal {
                 reason: Collapse::NoKnownPath
             }
@@ -387,7 +479,7 @@ mod tests {
     #[test]
     fn serde_round_trip() {
         let g = grid();
-        let mut m = StateSequenceModel::new(g);
+        let mut m = StateSequenceModel::new(g.clone(), g).unwrap();
         m.observe(&[0.5], &[1.5]).unwrap();
         m.observe(&[0.5], &[2.5]).unwrap();
         let json = serde_json::to_string(&m).unwrap();

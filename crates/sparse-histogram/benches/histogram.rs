@@ -93,21 +93,25 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-/// Mean time of `f` over about 0.2 s, printed against the frame budget.
+/// Time per call of `f`, printed against the frame budget: the median and the best of
+/// ~300 ms of batches (the best is what the code costs on an idle core; the machine is shared).
 #[allow(clippy::disallowed_methods)] // Benchmarks may read the wall clock (clippy.toml).
 fn budget(name: &str, mut f: impl FnMut()) {
     let start = std::time::Instant::now();
-    let mut n = 0u64;
-    while start.elapsed() < Duration::from_millis(200) {
+    let mut per_call = Vec::new();
+    while start.elapsed() < Duration::from_millis(300) {
+        let t = std::time::Instant::now();
         for _ in 0..64 {
             f();
         }
-        n += 64;
+        per_call.push(t.elapsed().as_nanos() as f64 / 64.0);
     }
-    let ns = start.elapsed().as_nanos() as f64 / n as f64;
+    per_call.sort_by(f64::total_cmp);
+    let median = per_call[per_call.len() / 2];
+    let best = per_call[0];
     println!(
-        "frame budget: {name:<48} {ns:>12.1} ns = {:.5} % of 8.33 ms",
-        100.0 * ns / FRAME_BUDGET_NS
+        "frame budget: {name:<44} median {median:>10.1} ns = {:.4} % of 8.33 ms (best {best:.1} ns)",
+        100.0 * median / FRAME_BUDGET_NS
     );
 }
 

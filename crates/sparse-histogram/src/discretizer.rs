@@ -76,8 +76,10 @@ impl Field {
     /// Raw value for cell index `index` (wrapped if angular), or `None` if it does not fit.
     #[inline]
     pub(crate) fn to_raw(self, index: i64) -> Option<u128> {
-        let index = if self.wrap > 0 {
-            index.rem_euclid(i64::from(self.wrap))
+        let n = i64::from(self.wrap);
+        // Integer division only when an angular index actually left [0, bins).
+        let index = if n > 0 && !(0..n).contains(&index) {
+            index.rem_euclid(n)
         } else {
             index
         };
@@ -227,9 +229,13 @@ impl Layout {
     /// `None` if it leaves the key range. `delta.len()` must equal `dims()` (checked by callers).
     #[inline]
     pub(crate) fn offset(&self, key: u128, delta: &[i32]) -> Option<u128> {
-        let mut out = 0u128;
+        let mut out = key;
+        // Kernels are mostly zeros (a tolerance in Z only): touch only the moved fields.
         for (f, &d) in self.fields.iter().zip(delta) {
-            out |= f.to_raw(f.index(key) + i64::from(d))? << f.shift;
+            if d != 0 {
+                let raw = f.to_raw(f.index(key) + i64::from(d))?;
+                out = (out & !(f.mask() << f.shift)) | (raw << f.shift);
+            }
         }
         Some(out)
     }
@@ -443,18 +449,19 @@ impl Discretizer {
                         max,
                     });
                 }
-                let t = ((v - origin) / width).floor();
-                // Saturating cast: anything beyond i64 is far beyond every key range anyway.
-                Ok(t as i64)
+                Ok(floor_i64((v - origin) / width))
             }
             DimKind::Angular {
                 origin,
                 period,
                 bins,
             } => {
-                let u = (v - origin).rem_euclid(period);
-                let i = (u / period * f64::from(bins)).floor() as i64;
-                // rem_euclid can return `period` itself for tiny negative inputs.
+                // Turns from `origin`, wrapped to [0, 1) by subtracting the floor (cheaper than
+                // `rem_euclid`, which is an fmod call on the hot path).
+                let turns = (v - origin) / period;
+                let frac = turns - floor_i64(turns) as f64;
+                let i = floor_i64(frac * f64::from(bins));
+                // Rounding can land exactly on 1.0 for tiny negative inputs.
                 Ok(i.clamp(0, i64::from(bins) - 1))
             }
         }
@@ -589,10 +596,23 @@ fn unranged(spec: &DimSpec) -> DimSpec {
     s
 }
 
+/// ⌊t⌋ as an integer, saturating beyond i64 (anything that far is outside every key range).
+/// `f64::floor` is a libm call on the baseline x86-64 target; this is a cast and a compare.
+#[inline]
+fn floor_i64(t: f64) -> i64 {
+    let i = t as i64;
+    if (i as f64) > t {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
+}
+
 /// `v` wrapped into `(−period/2, period/2]`.
 fn wrap_half_open(v: f64, period: f64) -> f64 {
     let half = 0.5 * period;
-    let w = (v + half).rem_euclid(period) - half;
+    let turns = (v + half) / period;
+    let w = (turns - turns.floor()) * period - half;
     if w <= -half { w + period } else { w }
 }
 
@@ -852,6 +872,26 @@ mod tests {
             .angular("θ", 36)
             .build()
             .unwrap()
+    }
+
+    #[test]
+    fn floor_matches_f64_floor() {
+        for t in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999,
+            -2.000_001,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+        ] {
+            assert_eq!(floor_i64(t), t.floor() as i64, "t = {t}");
+        }
+        assert_eq!(floor_i64(1e300), i64::MAX);
+        assert_eq!(floor_i64(-1e300), i64::MIN);
     }
 
     #[test]

@@ -14,14 +14,20 @@ use crate::{Error, Result};
 /// bit for bit, and a cell left holding 1e-17 would be a phantom occupied cell.
 const REMOVE_TOLERANCE: f64 = 1e-9;
 
-/// Weights on occupied cells only, keyed by [`CellKey`] in a `BTreeMap` so iteration and
-/// serialised bytes follow key order, never hash order (identical histories give identical
-/// bytes). The running total makes every probability query one lookup.
+/// Weights on occupied cells only, kept sorted by [`CellKey`] so iteration and serialised
+/// bytes follow key order, never hash order (identical histories give identical bytes). The
+/// running total makes every probability query one binary search.
+///
+/// Storage is two sorted vectors (keys, weights) rather than a tree: forward-model histograms
+/// are small and read every frame (summing over a goal walks contiguous keys, about 3× faster
+/// than walking a `BTreeMap` of the same cells, measured), while a sample lands in an existing
+/// cell in O(log n) and a *new* cell costs one O(n) shift — microseconds even at 10k cells.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "HistogramRepr", into = "HistogramRepr")]
 pub struct SparseHistogram {
     layout: Layout,
-    cells: BTreeMap<CellKey, f64>,
+    keys: Vec<CellKey>,
+    weights: Vec<f64>,
     total: f64,
 }
 
@@ -31,7 +37,8 @@ impl SparseHistogram {
     pub fn new(layout: &Layout) -> Self {
         Self {
             layout: layout.clone(),
-            cells: BTreeMap::new(),
+            keys: Vec::new(),
+            weights: Vec::new(),
             total: 0.0,
         }
     }
@@ -42,14 +49,15 @@ impl SparseHistogram {
         total: f64,
         cells: impl IntoIterator<Item = (CellKey, f64)>,
     ) -> Result<Self> {
-        let mut map = BTreeMap::new();
+        let mut cells: Vec<(CellKey, f64)> = cells.into_iter().collect();
+        cells.sort_by_key(|c| c.0);
         let mut sum = 0.0;
-        for (k, w) in cells {
+        for (i, &(k, w)) in cells.iter().enumerate() {
             if !layout.fits(k) {
                 return Err(Error::KeyDoesNotFit { key: k.0 });
             }
             check_weight(w)?;
-            if map.insert(k, w).is_some() {
+            if i > 0 && cells[i - 1].0 == k {
                 return Err(Error::Corrupt {
                     what: format!("cell {:#x} stored twice", k.0),
                 });
@@ -63,11 +71,29 @@ impl SparseHistogram {
                 what: format!("histogram total {total} but its cells sum to {sum}"),
             });
         }
+        let (keys, weights) = cells.into_iter().unzip();
         Ok(Self {
             layout: layout.clone(),
-            cells: map,
+            keys,
+            weights,
             total,
         })
+    }
+
+    /// A histogram on `layout` from cells already sorted by key with no repeats.
+    fn from_sorted(layout: Layout, cells: Vec<(CellKey, f64)>, total: f64) -> Self {
+        let (keys, weights) = cells.into_iter().unzip();
+        Self {
+            layout,
+            keys,
+            weights,
+            total,
+        }
+    }
+
+    #[inline]
+    fn find(&self, key: CellKey) -> std::result::Result<usize, usize> {
+        self.keys.binary_search(&key)
     }
 
     /// The grid.
@@ -85,7 +111,13 @@ impl SparseHistogram {
         if !self.layout.fits(key) {
             return Err(Error::KeyDoesNotFit { key: key.0 });
         }
-        *self.cells.entry(key).or_insert(0.0) += weight;
+        match self.find(key) {
+            Ok(i) => self.weights[i] += weight,
+            Err(i) => {
+                self.keys.insert(i, key);
+                self.weights.insert(i, weight);
+            }
+        }
         self.total += weight;
         Ok(())
     }
@@ -103,12 +135,15 @@ impl SparseHistogram {
         if left < -tol {
             return Err(Error::RemoveExceedsWeight { weight, held });
         }
-        if left <= tol {
-            self.cells.remove(&key);
-        } else if let Some(w) = self.cells.get_mut(&key) {
-            *w = left;
+        if let Ok(i) = self.find(key) {
+            if left <= tol {
+                self.keys.remove(i);
+                self.weights.remove(i);
+            } else {
+                self.weights[i] = left;
+            }
         }
-        self.total = if self.cells.is_empty() {
+        self.total = if self.keys.is_empty() {
             0.0
         } else {
             (self.total - weight).max(0.0)
@@ -120,7 +155,7 @@ impl SparseHistogram {
     #[inline]
     #[must_use]
     pub fn weight(&self, key: CellKey) -> f64 {
-        self.cells.get(&key).copied().unwrap_or(0.0)
+        self.find(key).map_or(0.0, |i| self.weights[i])
     }
 
     /// Sum of all weights.
@@ -132,13 +167,13 @@ impl SparseHistogram {
     /// Number of occupied cells.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.cells.len()
+        self.keys.len()
     }
 
     /// Whether no cell is occupied.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.cells.is_empty()
+        self.keys.is_empty()
     }
 
     /// P(cell) = w(cell) / W.
@@ -168,7 +203,7 @@ impl SparseHistogram {
 
     /// Occupied cells and their weights, in key order.
     pub fn iter(&self) -> impl ExactSizeIterator<Item = (CellKey, f64)> + '_ {
-        self.cells.iter().map(|(k, w)| (*k, *w))
+        self.keys.iter().copied().zip(self.weights.iter().copied())
     }
 
     /// Occupied cells and their probabilities (summing to 1), in key order.
@@ -180,7 +215,7 @@ impl SparseHistogram {
             return Err(Error::EmptyHistogram);
         }
         let t = self.total;
-        Ok(self.cells.iter().map(move |(k, w)| (*k, *w / t)))
+        Ok(self.iter().map(move |(k, w)| (k, w / t)))
     }
 
     /// Sum out every dimension not in `keep` (strictly increasing), as in Eq. 4
@@ -195,9 +230,8 @@ impl SparseHistogram {
         let src = self.layout.fields();
         let dst = layout.fields();
         let mut moved: Vec<(u128, f64)> = self
-            .cells
             .iter()
-            .map(|(k, &w)| {
+            .map(|(k, w)| {
                 let key = keep
                     .iter()
                     .zip(dst)
@@ -215,11 +249,7 @@ impl SparseHistogram {
                 _ => cells.push((CellKey(k), w)),
             }
         }
-        Ok(Self {
-            layout,
-            cells: cells.into_iter().collect(),
-            total: self.total,
-        })
+        Ok(Self::from_sorted(layout, cells, self.total))
     }
 
     /// Sum out the listed dimensions (strictly increasing); the complement of
@@ -250,6 +280,7 @@ impl SparseHistogram {
     pub fn convolve(&self, kernel: &Kernel) -> Result<Self> {
         self.layout.check_dims(kernel.dims())?;
         let mut out: BTreeMap<CellKey, f64> = BTreeMap::new();
+        // A tree while spreading (every tap may open a new cell), then flattened once.
         for (k, w) in self.iter() {
             for (off, kw) in kernel.taps() {
                 let moved = self
@@ -259,11 +290,11 @@ impl SparseHistogram {
                 *out.entry(CellKey(moved)).or_insert(0.0) += w * kw;
             }
         }
-        Ok(Self {
-            layout: self.layout.clone(),
-            cells: out,
-            total: self.total,
-        })
+        Ok(Self::from_sorted(
+            self.layout.clone(),
+            out.into_iter().collect(),
+            self.total,
+        ))
     }
 
     /// The error for moving `k` by `off` past the key range.
@@ -290,10 +321,34 @@ impl SparseHistogram {
     /// [`Error::LayoutMismatch`].
     pub fn merge(&mut self, other: &Self) -> Result<()> {
         self.layout.check_same(&other.layout)?;
-        for (k, w) in other.iter() {
-            *self.cells.entry(k).or_insert(0.0) += w;
+        // Linear merge of two sorted lists.
+        let mut out = Vec::with_capacity(self.len() + other.len());
+        let (mut i, mut j) = (0, 0);
+        while i < self.keys.len() || j < other.keys.len() {
+            let (ka, kb) = (self.keys.get(i), other.keys.get(j));
+            match (ka, kb) {
+                (Some(x), Some(y)) if x == y => {
+                    out.push((*x, self.weights[i] + other.weights[j]));
+                    i += 1;
+                    j += 1;
+                }
+                (Some(x), Some(y)) if x > y => {
+                    out.push((*y, other.weights[j]));
+                    j += 1;
+                }
+                (Some(x), _) => {
+                    out.push((*x, self.weights[i]));
+                    i += 1;
+                }
+                (None, Some(y)) => {
+                    out.push((*y, other.weights[j]));
+                    j += 1;
+                }
+                (None, None) => break,
+            }
         }
-        self.total += other.total;
+        let total = self.total + other.total;
+        *self = Self::from_sorted(self.layout.clone(), out, total);
         Ok(())
     }
 
@@ -306,16 +361,11 @@ impl SparseHistogram {
     pub fn mass_in(&self, region: &Region) -> Result<f64> {
         self.layout.check_same(region.layout())?;
         if let Some(set) = region.as_cells()
-            && set.len() < self.cells.len()
+            && set.len() < self.keys.len()
         {
             return Ok(set.iter().map(|k| self.weight(*k)).sum());
         }
-        Ok(self
-            .cells
-            .iter()
-            .filter(|(k, _)| region.contains(**k))
-            .map(|(_, w)| *w)
-            .sum())
+        Ok(region.mass(&self.keys, &self.weights))
     }
 
     /// Weight on `region` after convolving with `kernel` (the goal's tolerance), without
@@ -376,7 +426,7 @@ impl From<SparseHistogram> for HistogramRepr {
         Self {
             layout: h.layout,
             total: h.total,
-            cells: h.cells.into_iter().collect(),
+            cells: h.keys.into_iter().zip(h.weights).collect(),
         }
     }
 }

@@ -30,15 +30,79 @@ enum Kind {
     Cells(BTreeSet<CellKey>),
 }
 
-/// One constrained dimension in raw field units.
+/// One constrained dimension. The raw field value `r` passes when
+/// `(r − start) mod 2⁶⁴ ≤ span` (inverted for an interval through the wrap point: its
+/// complement does not). Where the field lies inside one 64-bit half of the key, mask, start
+/// and span are pre-shifted into that half, so the test is and/sub/compare with no shift:
+/// it runs for every occupied cell of every action's histogram in a selection.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct RawTest {
+    /// 0: the field lies in the key's low 64 bits, 1: in the high 64, 2: across both.
+    word: u8,
+    /// The field's shift in the key (used only when it straddles the halves).
     shift: u8,
-    mask: u128,
-    lo: u128,
-    hi: u128,
-    /// `lo > hi` on the circle: the interval runs through the wrap point.
-    wrapped: bool,
+    mask: u64,
+    start: u64,
+    span: u64,
+    invert: bool,
+}
+
+impl RawTest {
+    /// The test `lo ≤ raw ≤ hi`, or on the circle `raw ≥ lo || raw ≤ hi` when `lo > hi`.
+    fn new(shift: u8, mask: u128, lo: u128, hi: u128) -> Self {
+        let bits = 128 - mask.leading_zeros();
+        let (word, s) = if u32::from(shift) + bits <= 64 {
+            (0, u32::from(shift))
+        } else if shift >= 64 {
+            (1, u32::from(shift) - 64)
+        } else {
+            (2, 0)
+        };
+        // Raw values have at most 32 bits, so these casts are exact.
+        let (mask, lo, hi) = (mask as u64, lo as u64, hi as u64);
+        let (start, span, invert) = if lo <= hi {
+            (lo, hi - lo, false)
+        } else if lo == hi + 1 {
+            // No gap: the interval wraps all the way round; (0 − 0) ≤ 0 always passes.
+            return Self {
+                word,
+                shift,
+                mask: 0,
+                start: 0,
+                span: 0,
+                invert: false,
+            };
+        } else {
+            // Outside the gap (hi, lo).
+            (hi + 1, lo - hi - 2, true)
+        };
+        // Pre-shifting keeps the test exact: start + span < 2^bits, so a raw value below
+        // `start` wraps to at least (2^bits − start)·2^s > span·2^s.
+        Self {
+            word,
+            shift,
+            mask: mask << s,
+            start: start << s,
+            span: span << s,
+            invert,
+        }
+    }
+
+    /// The test on the key's half that holds the field (`word` 0 or 1).
+    #[inline]
+    fn passes_word(self, half: u64) -> bool {
+        ((half & self.mask).wrapping_sub(self.start) <= self.span) != self.invert
+    }
+
+    #[inline]
+    fn passes(self, key: u128) -> bool {
+        let r = match self.word {
+            0 => key as u64,
+            1 => (key >> 64) as u64,
+            _ => (key >> self.shift) as u64,
+        } & self.mask;
+        (r.wrapping_sub(self.start) <= self.span) != self.invert
+    }
 }
 
 impl Region {
@@ -79,13 +143,7 @@ impl Region {
                     continue;
                 }
                 let (rl, rh) = (lo.rem_euclid(n) as u128, hi.rem_euclid(n) as u128);
-                tests.push(RawTest {
-                    shift: f.shift,
-                    mask: f.mask(),
-                    lo: rl,
-                    hi: rh,
-                    wrapped: rl > rh,
-                });
+                tests.push(RawTest::new(f.shift, f.mask(), rl, rh));
                 kept.push(Some((lo, hi)));
             } else {
                 if lo > hi {
@@ -99,13 +157,12 @@ impl Region {
                     return Ok(Self::cells(layout, std::iter::empty()));
                 }
                 let (lo, hi) = (lo.max(min), hi.min(max));
-                tests.push(RawTest {
-                    shift: f.shift,
-                    mask: f.mask(),
-                    lo: (lo - min) as u128,
-                    hi: (hi - min) as u128,
-                    wrapped: false,
-                });
+                tests.push(RawTest::new(
+                    f.shift,
+                    f.mask(),
+                    (lo - min) as u128,
+                    (hi - min) as u128,
+                ));
                 kept.push(Some((lo, hi)));
             }
         }
@@ -138,15 +195,40 @@ impl Region {
     #[must_use]
     pub fn contains(&self, key: CellKey) -> bool {
         match &self.kind {
-            Kind::Box { tests, .. } => tests.iter().all(|t| {
-                let r = (key.0 >> t.shift) & t.mask;
-                if t.wrapped {
-                    r >= t.lo || r <= t.hi
-                } else {
-                    r >= t.lo && r <= t.hi
-                }
-            }),
+            Kind::Box { tests, .. } => tests.iter().all(|t| t.passes(key.0)),
             Kind::Cells(set) => set.contains(&key),
+        }
+    }
+
+    /// Σ weights[i] over keys[i] in the region (slices of equal length). The hot loop of a
+    /// selection: tests are hoisted out of the per-cell loop and evaluated without early exit,
+    /// so the loop has no data-dependent branch.
+    #[inline]
+    pub(crate) fn mass(&self, keys: &[CellKey], weights: &[f64]) -> f64 {
+        match &self.kind {
+            Kind::Box { tests, .. } => {
+                let mut m = 0.0;
+                if tests.iter().all(|t| t.word == 1) {
+                    // The usual goal (X, Y, Z bounds: the top fields) reads only the high half.
+                    for (k, w) in keys.iter().zip(weights) {
+                        let h = (k.0 >> 64) as u64;
+                        let inside = tests.iter().fold(true, |acc, t| acc & t.passes_word(h));
+                        m += if inside { *w } else { 0.0 };
+                    }
+                } else {
+                    for (k, w) in keys.iter().zip(weights) {
+                        let inside = tests.iter().fold(true, |acc, t| acc & t.passes(k.0));
+                        m += if inside { *w } else { 0.0 };
+                    }
+                }
+                m
+            }
+            Kind::Cells(set) => keys
+                .iter()
+                .zip(weights)
+                .filter(|(k, _)| set.contains(k))
+                .map(|(_, w)| *w)
+                .sum(),
         }
     }
 
@@ -239,6 +321,19 @@ mod tests {
         // Spanning the whole circle constrains nothing.
         let all = Region::cell_box(l, &[None, Some((0, 7))]).unwrap();
         assert!((0..8).all(|b| all.contains(l.encode(&[0, b]).unwrap())));
+    }
+
+    #[test]
+    fn reversed_interval_reaching_round_the_circle_holds_every_bin() {
+        let g = grid();
+        let l = g.layout();
+        let r = Region::cell_box(l, &[None, Some((5, 4))]).unwrap();
+        assert!((0..8).all(|b| r.contains(l.encode(&[0, b]).unwrap())));
+        let r = Region::cell_box(l, &[None, Some((6, 1))]).unwrap();
+        let inside: Vec<i64> = (0..8)
+            .filter(|&b| r.contains(l.encode(&[0, b]).unwrap()))
+            .collect();
+        assert_eq!(inside, vec![0, 1, 6, 7]);
     }
 
     #[test]
