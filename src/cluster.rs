@@ -4,7 +4,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use hmm::{CovarianceFloor, GestureDatabase, GestureDbConfig, HmmConfig, ScoreCriterion, dataset::parse_sequences_csv};
+use hmm::{
+    CovarianceFloor, GestureDatabase, GestureDbConfig, HmmConfig, ScoreCriterion,
+    dataset::parse_sequences_csv,
+};
 use serde::Serialize;
 
 use crate::eval::{Agreement, agreement};
@@ -84,7 +87,10 @@ struct Report {
 }
 
 fn parse_floor(s: &str) -> Result<CovarianceFloor> {
-    let value = |v: &str| -> Result<f64> { v.parse::<f64>().with_context(|| format!("--floor: `{v}` is not a number")) };
+    let value = |v: &str| -> Result<f64> {
+        v.parse::<f64>()
+            .with_context(|| format!("--floor: `{v}` is not a number"))
+    };
     Ok(match s.split_once(':') {
         None if s == "none" => CovarianceFloor::None,
         Some(("eig", v)) => CovarianceFloor::MinEigenvalue(value(v)?),
@@ -95,7 +101,8 @@ fn parse_floor(s: &str) -> Result<CovarianceFloor> {
 
 /// Reads a `seq,action` CSV.
 pub(crate) fn read_labels(path: &std::path::Path) -> Result<BTreeMap<i64, i64>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut out = BTreeMap::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         let line = line.trim();
@@ -105,8 +112,14 @@ pub(crate) fn read_labels(path: &std::path::Path) -> Result<BTreeMap<i64, i64>> 
         let (s, a) = line
             .split_once(',')
             .with_context(|| format!("{}:{}: expected `seq,action`", path.display(), i + 1))?;
-        let s: i64 = s.trim().parse().with_context(|| format!("{}:{}: bad seq `{s}`", path.display(), i + 1))?;
-        let a: i64 = a.trim().parse().with_context(|| format!("{}:{}: bad action `{a}`", path.display(), i + 1))?;
+        let s: i64 = s
+            .trim()
+            .parse()
+            .with_context(|| format!("{}:{}: bad seq `{s}`", path.display(), i + 1))?;
+        let a: i64 = a
+            .trim()
+            .parse()
+            .with_context(|| format!("{}:{}: bad action `{a}`", path.display(), i + 1))?;
         out.insert(s, a);
     }
     Ok(out)
@@ -114,7 +127,8 @@ pub(crate) fn read_labels(path: &std::path::Path) -> Result<BTreeMap<i64, i64>> 
 
 /// Runs the command.
 pub(crate) fn run(args: &ClusterArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
+    let text = std::fs::read_to_string(&args.file)
+        .with_context(|| format!("reading {}", args.file.display()))?;
     let seqs = parse_sequences_csv(&text).with_context(|| format!("{}", args.file.display()))?;
     let truth = args.labels.as_deref().map(read_labels).transpose()?;
     let hmm_cfg = if args.hmmlearn {
@@ -147,7 +161,9 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<()> {
     let mut steps = Vec::with_capacity(seqs.len());
     let frames: usize = seqs.iter().map(|(_, s)| s.len()).sum();
     for (id, seq) in &seqs {
-        let a = db.observe(seq.clone()).with_context(|| format!("sequence {id}"))?;
+        let a = db
+            .observe(seq.clone())
+            .with_context(|| format!("sequence {id}"))?;
         let own = db.action(a.action)?.hmm.log_likelihood_per_frame(seq)?;
         steps.push(Step {
             seq: *id,
@@ -167,7 +183,10 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<()> {
         sequences: seqs.len(),
         frames,
         actions: db.len(),
-        labels: steps.iter().map(|s| (s.seq.to_string(), s.action)).collect(),
+        labels: steps
+            .iter()
+            .map(|s| (s.seq.to_string(), s.action))
+            .collect(),
         sequences_per_action: db.actions().iter().map(|a| (a.id, a.assigned)).collect(),
         agreement: truth.as_ref().map(|t| agreement(&found, t)),
         steps,
@@ -178,10 +197,18 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&report)?);
         return Ok(());
     }
-    println!("{} sequences ({} frames) from {}", report.sequences, report.frames, report.file);
-    println!("{:>6} {:>6} {:>7} {:>8} {:>14} {:>14}", "seq", "frames", "action", "decision", "best ll/frame", "own ll/frame");
+    println!(
+        "{} sequences ({} frames) from {}",
+        report.sequences, report.frames, report.file
+    );
+    println!(
+        "{:>6} {:>6} {:>7} {:>8} {:>14} {:>14}",
+        "seq", "frames", "action", "decision", "best ll/frame", "own ll/frame"
+    );
     for s in &report.steps {
-        let best = s.best_per_frame_ll.map_or("-".to_string(), |v| format!("{v:.3}"));
+        let best = s
+            .best_per_frame_ll
+            .map_or("-".to_string(), |v| format!("{v:.3}"));
         let decision = if s.created { "new" } else { "assigned" };
         println!(
             "{:>6} {:>6} {:>7} {:>8} {:>14} {:>14.3}",

@@ -35,16 +35,29 @@ pub(crate) fn agreement<K: Ord>(found: &BTreeMap<K, u32>, truth: &BTreeMap<K, i6
     let purity = if total == 0 {
         0.0
     } else {
-        contingency.values().map(|m| m.values().copied().max().unwrap_or(0)).sum::<usize>() as f64 / total as f64
+        contingency
+            .values()
+            .map(|m| m.values().copied().max().unwrap_or(0))
+            .sum::<usize>() as f64
+            / total as f64
     };
     let labels: Vec<i64> = {
-        let mut l: Vec<i64> = contingency.values().flat_map(|m| m.keys().copied()).collect();
+        let mut l: Vec<i64> = contingency
+            .values()
+            .flat_map(|m| m.keys().copied())
+            .collect();
         l.sort_unstable();
         l.dedup();
         l
     };
     let actions: Vec<u32> = contingency.keys().copied().collect();
-    let count = |a: u32, l: i64| contingency.get(&a).and_then(|m| m.get(&l)).copied().unwrap_or(0);
+    let count = |a: u32, l: i64| {
+        contingency
+            .get(&a)
+            .and_then(|m| m.get(&l))
+            .copied()
+            .unwrap_or(0)
+    };
     let mut matching = BTreeMap::new();
     let labelled_correctly = if labels.len() <= 16 {
         // dp over (actions processed, set of labels used).
@@ -82,8 +95,11 @@ pub(crate) fn agreement<K: Ord>(found: &BTreeMap<K, u32>, truth: &BTreeMap<K, i6
         }
         best
     } else {
-        let mut pairs: Vec<(usize, u32, i64)> =
-            actions.iter().flat_map(|&a| labels.iter().map(move |&l| (a, l))).map(|(a, l)| (count(a, l), a, l)).collect();
+        let mut pairs: Vec<(usize, u32, i64)> = actions
+            .iter()
+            .flat_map(|&a| labels.iter().map(move |&l| (a, l)))
+            .map(|(a, l)| (count(a, l), a, l))
+            .collect();
         pairs.sort_by(|x, y| y.cmp(x));
         let mut used_l = std::collections::BTreeSet::new();
         let mut total = 0;

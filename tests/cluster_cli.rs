@@ -6,7 +6,10 @@ use std::process::Command;
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/hmm");
 
 fn hoapimit(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hoapimit")).args(args).output().expect("run hoapimit")
+    Command::new(env!("CARGO_BIN_EXE_hoapimit"))
+        .args(args)
+        .output()
+        .expect("run hoapimit")
 }
 
 #[test]
@@ -18,7 +21,11 @@ fn cluster_json_reports_three_actions_and_all_ninety_labels() {
         &format!("{DATA}/push90.labels.csv"),
         "--json",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(v["actions"], 3);
     assert_eq!(v["sequences"], 90);
@@ -28,16 +35,27 @@ fn cluster_json_reports_three_actions_and_all_ninety_labels() {
     assert!(v["wall_s"].as_f64().expect("wall_s") > 0.0);
     let steps = v["steps"].as_array().expect("steps");
     assert_eq!(steps.iter().filter(|s| s["created"] == true).count(), 3);
-    assert!(steps.iter().all(|s| s["own_per_frame_ll"].as_f64().is_some_and(f64::is_finite)));
+    assert!(
+        steps
+            .iter()
+            .all(|s| s["own_per_frame_ll"].as_f64().is_some_and(f64::is_finite))
+    );
 }
 
 #[test]
 fn hmmlearn_preset_matches_the_python_run_labels() {
-    let out = hoapimit(&["cluster", &format!("{DATA}/push90.csv"), "--hmmlearn", "--json"]);
+    let out = hoapimit(&[
+        "cluster",
+        &format!("{DATA}/push90.csv"),
+        "--hmmlearn",
+        "--json",
+    ]);
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let reference: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(format!("{DATA}/cluster_push90_eps0.json")).unwrap()).unwrap();
+    let reference: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{DATA}/cluster_push90_eps0.json")).unwrap(),
+    )
+    .unwrap();
     for (seq, action) in reference["assignment"].as_object().unwrap() {
         assert_eq!(v["labels"][seq], *action, "seq {seq}");
     }
@@ -45,7 +63,17 @@ fn hmmlearn_preset_matches_the_python_run_labels() {
 
 #[test]
 fn a_huge_epsilon_makes_every_sequence_its_own_action() {
-    let out = hoapimit(&["cluster", &format!("{DATA}/push90.csv"), "--epsilon", "1e9", "--states", "3", "--iterations", "2", "--json"]);
+    let out = hoapimit(&[
+        "cluster",
+        &format!("{DATA}/push90.csv"),
+        "--epsilon",
+        "1e9",
+        "--states",
+        "3",
+        "--iterations",
+        "2",
+        "--json",
+    ]);
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["actions"], 90);
