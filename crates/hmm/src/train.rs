@@ -254,7 +254,12 @@ impl Hmm {
     }
 
     /// E-step over every chunk, on up to `workspaces.len()` threads.
-    fn e_step_chunks(&self, chunks: &[&[&Sequence]], chunk_stats: &mut [Stats], workspaces: &mut [Workspace]) {
+    fn e_step_chunks(
+        &self,
+        chunks: &[&[&Sequence]],
+        chunk_stats: &mut [Stats],
+        workspaces: &mut [Workspace],
+    ) {
         for st in chunk_stats.iter_mut() {
             st.clear();
         }
@@ -272,7 +277,8 @@ impl Hmm {
         }
         let t = workspaces.len();
         std::thread::scope(|scope| {
-            let mut per_thread: Vec<Vec<(&[&Sequence], &mut Stats)>> = (0..t).map(|_| Vec::new()).collect();
+            let mut per_thread: Vec<Vec<(&[&Sequence], &mut Stats)>> =
+                (0..t).map(|_| Vec::new()).collect();
             for (k, (c, st)) in chunks.iter().zip(chunk_stats.iter_mut()).enumerate() {
                 per_thread[k % t].push((c, st));
             }

@@ -257,7 +257,11 @@ fn thread_count_does_not_change_a_single_bit() {
             let frames: Vec<[f64; 3]> = (0..40 + k)
                 .map(|t| {
                     let x = t as f64 / (40 + k) as f64;
-                    [x.sin() + 0.01 * (k as f64 * 1.3 + t as f64).cos(), x * x, (3.0 * x).cos()]
+                    [
+                        x.sin() + 0.01 * (k as f64 * 1.3 + t as f64).cos(),
+                        x * x,
+                        (3.0 * x).cos(),
+                    ]
                 })
                 .collect();
             Sequence::from_frames(&frames).unwrap()
@@ -265,7 +269,11 @@ fn thread_count_does_not_change_a_single_bit() {
         .collect();
     let refs: Vec<&Sequence> = seqs.iter().collect();
     let one = Hmm::fit(HmmConfig::builder().n_states(5).build().unwrap(), &refs).unwrap();
-    let two = Hmm::fit(HmmConfig::builder().n_states(5).threads(2).build().unwrap(), &refs).unwrap();
+    let two = Hmm::fit(
+        HmmConfig::builder().n_states(5).threads(2).build().unwrap(),
+        &refs,
+    )
+    .unwrap();
     assert_eq!(one.0.transmat(), two.0.transmat());
     for (a, b) in one.0.states().iter().zip(two.0.states()) {
         assert_eq!(a.mean(), b.mean());
