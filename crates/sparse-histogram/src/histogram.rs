@@ -377,6 +377,27 @@ impl SparseHistogram {
     pub fn mass_in_blurred(&self, region: &Region, kernel: &Kernel) -> Result<f64> {
         self.layout.check_same(region.layout())?;
         self.layout.check_dims(kernel.dims())?;
+        if let Some(dims) = region.box_dims() {
+            // A box: Σ_k K(k)·mass(box − k), one fast scan per distinct shift of the
+            // constrained dimensions (a tolerance in θ does not move a Z-box at all). Taps are
+            // grouped in offset order, so the sum's order is fixed.
+            let mut groups: BTreeMap<Vec<i32>, f64> = BTreeMap::new();
+            for (off, kw) in kernel.taps() {
+                let proj = dims.iter().map(|&d| off[d]).collect();
+                *groups.entry(proj).or_insert(0.0) += kw;
+            }
+            let mut delta = vec![0i32; self.layout.dims()];
+            let mut mass = 0.0;
+            for (proj, kw) in groups {
+                for (&d, &o) in dims.iter().zip(&proj) {
+                    delta[d] = o;
+                }
+                if let Some(moved) = region.shifted_box(&delta) {
+                    mass += kw * moved?.mass(&self.keys, &self.weights);
+                }
+            }
+            return Ok(mass);
+        }
         let mut mass = 0.0;
         for (k, w) in self.iter() {
             let hit: f64 = kernel

@@ -175,6 +175,34 @@ impl Region {
         })
     }
 
+    /// For a box region: the constrained dimensions and the box moved so that `c` is in it
+    /// exactly when `c + delta` is in `self`. `None` for an explicit cell set.
+    pub(crate) fn shifted_box(&self, delta: &[i32]) -> Option<Result<Self>> {
+        let Kind::Box { bounds, .. } = &self.kind else {
+            return None;
+        };
+        let moved: Vec<Option<(i64, i64)>> = bounds
+            .iter()
+            .zip(delta)
+            .map(|(b, &d)| b.map(|(lo, hi)| (lo - i64::from(d), hi - i64::from(d))))
+            .collect();
+        Some(Self::cell_box(&self.layout, &moved))
+    }
+
+    /// The dimensions a box region constrains (`None` for an explicit cell set).
+    pub(crate) fn box_dims(&self) -> Option<Vec<usize>> {
+        match &self.kind {
+            Kind::Box { bounds, .. } => Some(
+                bounds
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(d, b)| b.map(|_| d))
+                    .collect(),
+            ),
+            Kind::Cells(_) => None,
+        }
+    }
+
     /// An explicit set of cells (e.g. the cells a goal was captured in).
     #[must_use]
     pub fn cells(layout: &Layout, cells: impl IntoIterator<Item = CellKey>) -> Self {

@@ -145,6 +145,75 @@ proptest! {
     }
 
     #[test]
+    fn blurred_mass_of_a_box_equals_that_of_its_cells(
+        cells in prop::collection::vec((0i64..6, 0i64..4, 1u32..4), 1..20),
+        k in prop::collection::vec(((-2i32..3, -2i32..3), 1u32..4), 1..6),
+        bx in (0i64..6, 0i64..3, 0i64..4, 0i64..5),
+    ) {
+        // Bounded X (keys end at the range: spreading past it falls off) and a wrapping θ.
+        let g = Discretizer::builder()
+            .linear_in("X", 0.0, 1.0, 0.0, 5.5)
+            .angular("θ", 4)
+            .build()
+            .expect("valid grid");
+        let l = g.layout();
+        let mut h = SparseHistogram::new(l);
+        for (x, t, w) in cells {
+            h.add(l.encode(&[x, t]).expect("in range"), f64::from(w)).expect("positive");
+        }
+        let kernel = Kernel::new(2, k.into_iter().map(|((a, b), w)| (vec![a, b], f64::from(w))))
+            .expect("valid kernel");
+        let (x0, dx, t0, dt) = bx;
+        let boxed = Region::cell_box(l, &[Some((x0, x0 + dx)), Some((t0, t0 + dt))]).expect("valid box");
+        let (lo, hi) = l.index_bounds(0).expect("dim 0");
+        let listed = Region::cells(
+            l,
+            (lo..=hi).flat_map(|x| (0..4).map(move |t| (x, t)))
+                .map(|(x, t)| l.encode(&[x, t]).expect("in range"))
+                .filter(|c| boxed.contains(*c)),
+        );
+        let a = h.mass_in_blurred(&boxed, &kernel).expect("same grid");
+        let b = h.mass_in_blurred(&listed, &kernel).expect("same grid");
+        prop_assert!((a - b).abs() <= 1e-9 * h.total(), "box {} vs cells {}", a, b);
+    }
+
+    #[test]
+    fn merge_equals_observing_both(a in samples(), b in samples()) {
+        let g = grid();
+        let mut merged = histogram(&g, &a);
+        merged.merge(&histogram(&g, &b)).expect("same grid");
+        let both: Vec<_> = a.iter().chain(&b).cloned().collect();
+        prop_assert_eq!(merged, histogram(&g, &both));
+    }
+
+    #[test]
+    fn dirichlet_smoothing_sums_to_one_over_the_support(
+        cells in prop::collection::vec((0i64..4, 0i64..3, 1u32..5), 0..12),
+        alpha in 0.01..5.0f64,
+    ) {
+        // A fully bounded 4 × 3 grid: the support is every one of its 12 cells.
+        let g = Discretizer::builder()
+            .linear_in("X", 0.0, 1.0, 0.0, 3.5)
+            .angular("θ", 3)
+            .build()
+            .expect("valid grid");
+        let mut h = SparseHistogram::new(g.layout());
+        for (x, t, w) in cells {
+            h.add(g.layout().encode(&[x, t]).expect("in range"), f64::from(w)).expect("positive");
+        }
+        let mut sum = 0.0;
+        for x in 0..4 {
+            for t in 0..3 {
+                let p = h.prob_smoothed(g.layout().encode(&[x, t]).expect("in range"), alpha, 12)
+                    .expect("valid pseudo-count");
+                prop_assert!(p > 0.0);
+                sum += p;
+            }
+        }
+        prop_assert!((sum - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn cell_centres_map_back_to_their_cell(s in state()) {
         let g = grid();
         let k = g.cell(&s).expect("in range");
