@@ -243,7 +243,11 @@ impl CollisionGuard {
     }
 
     /// Test every pair; `on_hit` returns whether to continue.
-    fn scan(&self, q: &JointAngles, mut on_hit: impl FnMut((LinkId, LinkId)) -> bool) -> Result<()> {
+    fn scan(
+        &self,
+        q: &JointAngles,
+        mut on_hit: impl FnMut((LinkId, LinkId)) -> bool,
+    ) -> Result<()> {
         ensure_finite(q)?;
         let fk = self.model.forward_kinematics(q);
         // Posed boxes on the stack: the model has at most a few boxes per link.
@@ -321,12 +325,17 @@ mod tests {
     use crate::model::LinkId::*;
 
     fn guard() -> CollisionGuard {
-        let m = RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/hoap2.urdf"))
-            .unwrap();
+        let m = RobotModel::from_urdf_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/hoap2.urdf"
+        ))
+        .unwrap();
         CollisionGuard::new(&m)
     }
 
-    const REST: JointAngles = [0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363];
+    const REST: JointAngles = [
+        0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363,
+    ];
 
     #[test]
     fn pairs_cover_the_dangerous_contacts_and_skip_joined_links() {
@@ -343,8 +352,16 @@ mod tests {
         ] {
             assert!(p.contains(&must), "{must:?} must be tested");
         }
-        for skip in [(Torso, Pelvis), (LUpperArm, LForearm), (LForearm, LHand), (Pelvis, LThigh)] {
-            assert!(!p.contains(&skip), "{skip:?} is joined and must not be tested");
+        for skip in [
+            (Torso, Pelvis),
+            (LUpperArm, LForearm),
+            (LForearm, LHand),
+            (Pelvis, LThigh),
+        ] {
+            assert!(
+                !p.contains(&skip),
+                "{skip:?} is joined and must not be tested"
+            );
         }
     }
 
@@ -377,7 +394,10 @@ mod tests {
             hits.contains(&(Torso, LForearm)) || hits.contains(&(Torso, LHand)),
             "{hits:?}"
         );
-        assert!(hits.contains(&(Torso, RForearm)) || hits.contains(&(Torso, RHand)), "{hits:?}");
+        assert!(
+            hits.contains(&(Torso, RForearm)) || hits.contains(&(Torso, RHand)),
+            "{hits:?}"
+        );
         assert!(!g.is_free(&q));
     }
 
@@ -399,7 +419,10 @@ mod tests {
         let g = guard();
         let mut q = REST;
         q[3] = f64::NAN;
-        assert!(matches!(g.check(&q), Err(Error::NonFiniteTarget { dof: 3, .. })));
+        assert!(matches!(
+            g.check(&q),
+            Err(Error::NonFiniteTarget { dof: 3, .. })
+        ));
         assert!(!g.is_free(&q));
     }
 
@@ -420,7 +443,12 @@ mod tests {
     fn margin_is_validated() {
         let m = guard().model().clone();
         assert!(CollisionGuard::builder(&m).margin(-0.1).build().is_err());
-        assert!(CollisionGuard::builder(&m).margin(f64::NAN).build().is_err());
+        assert!(
+            CollisionGuard::builder(&m)
+                .margin(f64::NAN)
+                .build()
+                .is_err()
+        );
         let g = CollisionGuard::builder(&m).margin(0.0).build().unwrap();
         assert_eq!(g.margin(), 0.0);
     }

@@ -30,7 +30,9 @@ pub const LEFT_ARM: [usize; 4] = [1, 2, 3, 4];
 pub const RIGHT_ARM: [usize; 4] = [5, 6, 7, 8];
 
 /// A set of DOF (bit `i` = DOF `i`), e.g. those clamped in one command.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub struct DofMask(pub u16);
 
 impl DofMask {

@@ -152,14 +152,44 @@ const TREE: [(&str, LinkId, LinkId, Option<usize>); N_LINKS - 1] = [
     ("r_hip_fixed", LinkId::Pelvis, LinkId::RThigh, None),
     ("r_knee_fixed", LinkId::RThigh, LinkId::RShank, None),
     ("r_ankle_fixed", LinkId::RShank, LinkId::RFoot, None),
-    ("l_shoulder_pitch", LinkId::Torso, LinkId::LShoulderPitch, Some(1)),
-    ("l_shoulder_roll", LinkId::LShoulderPitch, LinkId::LShoulderRoll, Some(2)),
-    ("l_upper_arm_twist", LinkId::LShoulderRoll, LinkId::LUpperArm, Some(3)),
+    (
+        "l_shoulder_pitch",
+        LinkId::Torso,
+        LinkId::LShoulderPitch,
+        Some(1),
+    ),
+    (
+        "l_shoulder_roll",
+        LinkId::LShoulderPitch,
+        LinkId::LShoulderRoll,
+        Some(2),
+    ),
+    (
+        "l_upper_arm_twist",
+        LinkId::LShoulderRoll,
+        LinkId::LUpperArm,
+        Some(3),
+    ),
     ("l_elbow", LinkId::LUpperArm, LinkId::LForearm, Some(4)),
     ("l_hand_fixed", LinkId::LForearm, LinkId::LHand, None),
-    ("r_shoulder_pitch", LinkId::Torso, LinkId::RShoulderPitch, Some(5)),
-    ("r_shoulder_roll", LinkId::RShoulderPitch, LinkId::RShoulderRoll, Some(6)),
-    ("r_upper_arm_twist", LinkId::RShoulderRoll, LinkId::RUpperArm, Some(7)),
+    (
+        "r_shoulder_pitch",
+        LinkId::Torso,
+        LinkId::RShoulderPitch,
+        Some(5),
+    ),
+    (
+        "r_shoulder_roll",
+        LinkId::RShoulderPitch,
+        LinkId::RShoulderRoll,
+        Some(6),
+    ),
+    (
+        "r_upper_arm_twist",
+        LinkId::RShoulderRoll,
+        LinkId::RUpperArm,
+        Some(7),
+    ),
     ("r_elbow", LinkId::RUpperArm, LinkId::RForearm, Some(8)),
     ("r_hand_fixed", LinkId::RForearm, LinkId::RHand, None),
 ];
@@ -329,7 +359,11 @@ impl RobotModel {
                     format!("mass must be positive and finite, got {mass}"),
                 ));
             }
-            let frame = pose_of(file, &format!("{inertial_el} <origin>"), &link.inertial.origin)?;
+            let frame = pose_of(
+                file,
+                &format!("{inertial_el} <origin>"),
+                &link.inertial.origin,
+            )?;
             let i = &link.inertial.inertia;
             let local = Matrix3::new(
                 i.ixx, i.ixy, i.ixz, //
@@ -415,7 +449,11 @@ impl RobotModel {
                 return Err(invalid(
                     file,
                     format!("{el} <parent>"),
-                    format!("expected {:?}, found {:?}", parent.urdf_name(), j.parent.link),
+                    format!(
+                        "expected {:?}, found {:?}",
+                        parent.urdf_name(),
+                        j.parent.link
+                    ),
                 ));
             }
             if j.child.link != child.urdf_name() {
@@ -434,10 +472,7 @@ impl RobotModel {
                 return Err(invalid(
                     file,
                     el,
-                    format!(
-                        "type must be {expected:?}, found {:?}",
-                        j.joint_type
-                    ),
+                    format!("type must be {expected:?}, found {:?}", j.joint_type),
                 ));
             }
             let origin = pose_of(file, &format!("{el} <origin>"), &j.origin)?;
@@ -699,7 +734,10 @@ impl RobotModel {
                 .filter(|id| body_of[id.index()] == bi)
                 .map(|id| (id, zero[body.link.index()].inverse() * zero[id.index()]))
                 .collect();
-            let mass: f64 = members.iter().map(|(id, _)| self.links[id.index()].mass).sum();
+            let mass: f64 = members
+                .iter()
+                .map(|(id, _)| self.links[id.index()].mass)
+                .sum();
             let com = members
                 .iter()
                 .map(|(id, t)| {
@@ -739,8 +777,11 @@ mod tests {
     use approx::assert_relative_eq;
 
     pub(crate) fn urdf_text() -> String {
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/hoap2.urdf"))
-            .unwrap()
+        std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/hoap2.urdf"
+        ))
+        .unwrap()
     }
 
     fn model() -> RobotModel {
@@ -753,15 +794,87 @@ mod tests {
     fn urdf_matches_the_design_table() {
         let m = model();
         let table: [(&str, [f64; 3], [f64; 3], f64, f64, LinkId, f64); 9] = [
-            ("waist_pitch", [0.0, 0.0, 0.0], [0.0, -1.0, 0.0], -0.0175, 1.5708, LinkId::Pelvis, 0.498),
-            ("l_shoulder_pitch", [-0.034, 0.0995, 0.090], [0.0, 1.0, 0.0], -1.5882, 2.6354, LinkId::LShoulderPitch, 0.199),
-            ("l_shoulder_roll", [0.0; 3], [0.0, 0.0, 1.0], -0.0175, 1.6755, LinkId::LShoulderRoll, 0.201),
-            ("l_upper_arm_twist", [0.0; 3], [1.0, 0.0, 0.0], -1.5882, 1.5882, LinkId::LUpperArm, 0.22),
-            ("l_elbow", [0.101, 0.0, 0.0], [0.0, 1.0, 0.0], -2.0071, 0.01745, LinkId::LForearm, 0.168),
-            ("r_shoulder_pitch", [-0.034, -0.0995, 0.090], [0.0, 1.0, 0.0], -1.5882, 2.6354, LinkId::RShoulderPitch, 0.199),
-            ("r_shoulder_roll", [0.0; 3], [0.0, 0.0, 1.0], -1.6755, 0.0175, LinkId::RShoulderRoll, 0.201),
-            ("r_upper_arm_twist", [0.0; 3], [1.0, 0.0, 0.0], -1.5882, 1.5882, LinkId::RUpperArm, 0.22),
-            ("r_elbow", [0.101, 0.0, 0.0], [0.0, 1.0, 0.0], -2.0071, 0.01745, LinkId::RForearm, 0.168),
+            (
+                "waist_pitch",
+                [0.0, 0.0, 0.0],
+                [0.0, -1.0, 0.0],
+                -0.0175,
+                1.5708,
+                LinkId::Pelvis,
+                0.498,
+            ),
+            (
+                "l_shoulder_pitch",
+                [-0.034, 0.0995, 0.090],
+                [0.0, 1.0, 0.0],
+                -1.5882,
+                2.6354,
+                LinkId::LShoulderPitch,
+                0.199,
+            ),
+            (
+                "l_shoulder_roll",
+                [0.0; 3],
+                [0.0, 0.0, 1.0],
+                -0.0175,
+                1.6755,
+                LinkId::LShoulderRoll,
+                0.201,
+            ),
+            (
+                "l_upper_arm_twist",
+                [0.0; 3],
+                [1.0, 0.0, 0.0],
+                -1.5882,
+                1.5882,
+                LinkId::LUpperArm,
+                0.22,
+            ),
+            (
+                "l_elbow",
+                [0.101, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                -2.0071,
+                0.01745,
+                LinkId::LForearm,
+                0.168,
+            ),
+            (
+                "r_shoulder_pitch",
+                [-0.034, -0.0995, 0.090],
+                [0.0, 1.0, 0.0],
+                -1.5882,
+                2.6354,
+                LinkId::RShoulderPitch,
+                0.199,
+            ),
+            (
+                "r_shoulder_roll",
+                [0.0; 3],
+                [0.0, 0.0, 1.0],
+                -1.6755,
+                0.0175,
+                LinkId::RShoulderRoll,
+                0.201,
+            ),
+            (
+                "r_upper_arm_twist",
+                [0.0; 3],
+                [1.0, 0.0, 0.0],
+                -1.5882,
+                1.5882,
+                LinkId::RUpperArm,
+                0.22,
+            ),
+            (
+                "r_elbow",
+                [0.101, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                -2.0071,
+                0.01745,
+                LinkId::RForearm,
+                0.168,
+            ),
         ];
         let movable: Vec<_> = m.joints().iter().filter(|j| j.dof.is_some()).collect();
         assert_eq!(movable.len(), 9, "9 movable joints");
@@ -770,8 +883,16 @@ mod tests {
             assert_eq!(j.name, name);
             assert_eq!(crate::DOF_NAMES[d], name);
             assert_eq!(j.child, child);
-            assert_relative_eq!(j.origin.translation.vector, Vector3::from(anchor), epsilon = 1e-12);
-            assert_relative_eq!(j.axis.unwrap().into_inner(), Vector3::from(axis), epsilon = 1e-12);
+            assert_relative_eq!(
+                j.origin.translation.vector,
+                Vector3::from(anchor),
+                epsilon = 1e-12
+            );
+            assert_relative_eq!(
+                j.axis.unwrap().into_inner(),
+                Vector3::from(axis),
+                epsilon = 1e-12
+            );
             assert_relative_eq!(j.lower, lo, epsilon = 1e-9);
             assert_relative_eq!(j.upper, hi, epsilon = 1e-9);
             assert_relative_eq!(m.link(child).mass, mass, epsilon = 1e-12);
@@ -779,14 +900,21 @@ mod tests {
             assert_eq!(j.velocity, 5.0);
         }
         // Hands 0.100 m beyond the elbow-to-forearm frame, 0.047 kg; torso 2.376 kg.
-        let hand = m.joints().iter().find(|j| j.name == "l_hand_fixed").unwrap();
+        let hand = m
+            .joints()
+            .iter()
+            .find(|j| j.name == "l_hand_fixed")
+            .unwrap();
         assert_relative_eq!(hand.origin.translation.vector, Vector3::new(0.1, 0.0, 0.0));
         assert_relative_eq!(m.link(LinkId::LHand).mass, 0.047);
         assert_relative_eq!(m.link(LinkId::Torso).mass, 2.376);
         // Whole robot ≈ 7 kg; hips where the table says.
         assert!((m.total_mass() - 7.0).abs() < 0.1, "{}", m.total_mass());
         let hip = m.joints().iter().find(|j| j.name == "r_hip_fixed").unwrap();
-        assert_relative_eq!(hip.origin.translation.vector, Vector3::new(-0.034, -0.039, -0.055));
+        assert_relative_eq!(
+            hip.origin.translation.vector,
+            Vector3::new(-0.034, -0.039, -0.055)
+        );
     }
 
     #[test]
@@ -799,7 +927,11 @@ mod tests {
         let q = [0.0, 1.5708, 0.0, 0.0, 0.0, 1.5708, 0.0, 0.0, 0.0];
         let fk = m.forward_kinematics(&q);
         let hand = fk[LinkId::RHand.index()].translation.vector;
-        assert_relative_eq!(hand, Vector3::new(-0.034, -0.0995, 0.09 - 0.201), epsilon = 1e-4);
+        assert_relative_eq!(
+            hand,
+            Vector3::new(-0.034, -0.0995, 0.09 - 0.201),
+            epsilon = 1e-4
+        );
     }
 
     #[test]
@@ -828,7 +960,8 @@ mod tests {
         for b in &bodies {
             let p = match (&b.parent, &b.joint) {
                 (Some(p), Some(j)) => {
-                    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), j.sign * q[j.dof]);
+                    let rot =
+                        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), j.sign * q[j.dof]);
                     poses[*p] * j.frame1 * rot * j.frame2.inverse()
                 }
                 _ => Isometry3::identity(),
@@ -845,15 +978,21 @@ mod tests {
         let m = model();
         let t = m.scaled(3.5, 10.0).unwrap();
         let q = [0.1, 0.2, 0.3, 0.4, -0.5, 0.6, -0.7, 0.8, -0.9];
-        let a = m.forward_kinematics(&q)[LinkId::RHand.index()].translation.vector;
-        let b = t.forward_kinematics(&q)[LinkId::RHand.index()].translation.vector;
+        let a = m.forward_kinematics(&q)[LinkId::RHand.index()]
+            .translation
+            .vector;
+        let b = t.forward_kinematics(&q)[LinkId::RHand.index()]
+            .translation
+            .vector;
         assert_relative_eq!(a * 3.5, b, epsilon = 1e-12);
         assert_relative_eq!(t.total_mass(), 10.0 * m.total_mass(), epsilon = 1e-9);
         assert!(m.scaled(0.0, 1.0).is_err());
     }
 
     fn err_of(text: &str) -> String {
-        RobotModel::from_urdf_str(text, "bad.urdf").unwrap_err().to_string()
+        RobotModel::from_urdf_str(text, "bad.urdf")
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
@@ -862,7 +1001,10 @@ mod tests {
         let e = err_of("<robot name='x'><link name='torso'>");
         assert!(e.starts_with("bad.urdf"), "{e}");
         let e = err_of(&good.replace("lower=\"-2.00710\"", "lower=\"2.5\""));
-        assert!(e.contains("bad.urdf") && e.contains("joint \"l_elbow\" <limit>"), "{e}");
+        assert!(
+            e.contains("bad.urdf") && e.contains("joint \"l_elbow\" <limit>"),
+            "{e}"
+        );
         let e = err_of(&good.replace("<link name=\"r_hand\">", "<link name=\"r_paw\">"));
         assert!(e.contains("link \"r_paw\""), "{e}");
         let e = err_of(&good.replace("<mass value=\"0.047\"/>", "<mass value=\"-1\"/>"));
@@ -874,13 +1016,21 @@ mod tests {
         assert!(e.contains("joint \"r_elbow\""), "{e}");
         let e = err_of(&good.replace("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>"));
         assert!(e.contains("<axis>"), "{e}");
-        let e = err_of(&good.replace("<box size=\"0.05 0.04 0.025\"/>", "<sphere radius=\"0.02\"/>"));
-        assert!(e.contains("link \"l_hand\" <collision> #0 <geometry>"), "{e}");
+        let e = err_of(&good.replace(
+            "<box size=\"0.05 0.04 0.025\"/>",
+            "<sphere radius=\"0.02\"/>",
+        ));
+        assert!(
+            e.contains("link \"l_hand\" <collision> #0 <geometry>"),
+            "{e}"
+        );
         let e = err_of(&good.replace("<child link=\"l_forearm\"/>", "<child link=\"l_hand\"/>"));
         assert!(e.contains("joint \"l_elbow\" <child>"), "{e}");
-        assert!(RobotModel::from_urdf_file("/nonexistent/hoap2.urdf")
-            .unwrap_err()
-            .to_string()
-            .contains("/nonexistent/hoap2.urdf"));
+        assert!(
+            RobotModel::from_urdf_file("/nonexistent/hoap2.urdf")
+                .unwrap_err()
+                .to_string()
+                .contains("/nonexistent/hoap2.urdf")
+        );
     }
 }

@@ -1,0 +1,414 @@
+//! Action playback (paper §II-B): the joint positions encoded by the HMM state means are
+//! played left to right, linearly interpolated at the frame rate; every target pose is
+//! checked by the collision guard before it is sent. On a predicted collision the robot
+//! stays in its previous state and the action is marked as failed.
+//!
+//! [`ActionPlayer`] is the frame-by-frame form (the pipeline calls
+//! [`ActionPlayer::next_command`] once per 120 Hz frame and sends the result to any
+//! [`crate::RobotDriver`]); [`play_action`] runs a whole action in the simulated
+//! [`World`] and reports the object's final state.
+
+use crate::collision_guard::CollisionGuard;
+use crate::dof::{JointAngles, N_DOF, ensure_finite};
+use crate::error::{Error, Result};
+use crate::model::LinkId;
+use crate::origin::{Observation, Origin};
+use crate::world::World;
+
+/// What to do when a target pose is predicted to collide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum CollisionPolicy {
+    /// Hold the last safe pose for the rest of the action ("actions that have predicted
+    /// collisions will not be replayed", §II-B). The default.
+    #[default]
+    Abort,
+    /// Hold the last safe pose for that frame only and carry on when targets are free again
+    /// (what mimic mode wants).
+    Skip,
+}
+
+/// Playback settings.
+///
+/// | name | default | meaning | range |
+/// |---|---|---|---|
+/// | `settle` | 1.0 s | time the last pose is held before the object is observed | 0–10 s |
+/// | `policy` | [`CollisionPolicy::Abort`] | reaction to a predicted collision | — |
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PlaybackConfig {
+    settle: f64,
+    policy: CollisionPolicy,
+}
+
+impl Default for PlaybackConfig {
+    fn default() -> Self {
+        PlaybackConfig {
+            settle: 1.0,
+            policy: CollisionPolicy::Abort,
+        }
+    }
+}
+
+/// Builder for [`PlaybackConfig`].
+#[must_use]
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PlaybackConfigBuilder(PlaybackConfig);
+
+impl PlaybackConfigBuilder {
+    /// Hold time after the last waypoint, s.
+    pub fn settle(mut self, s: f64) -> Self {
+        self.0.settle = s;
+        self
+    }
+    /// Reaction to a predicted collision.
+    pub fn policy(mut self, p: CollisionPolicy) -> Self {
+        self.0.policy = p;
+        self
+    }
+    /// Validate.
+    ///
+    /// # Errors
+    /// [`Error::Config`] if `settle` is outside 0–10 s.
+    pub fn build(self) -> Result<PlaybackConfig> {
+        if !(self.0.settle.is_finite() && (0.0..=10.0).contains(&self.0.settle)) {
+            return Err(Error::Config {
+                field: "settle",
+                reason: format!("must be in [0, 10] s, got {}", self.0.settle),
+            });
+        }
+        Ok(self.0)
+    }
+}
+
+impl PlaybackConfig {
+    /// A builder starting from the defaults.
+    pub fn builder() -> PlaybackConfigBuilder {
+        PlaybackConfigBuilder::default()
+    }
+    /// Hold time after the last waypoint, s.
+    #[must_use]
+    pub fn settle(&self) -> f64 {
+        self.settle
+    }
+    /// Reaction to a predicted collision.
+    #[must_use]
+    pub fn policy(&self) -> CollisionPolicy {
+        self.policy
+    }
+}
+
+/// One frame's command from an [`ActionPlayer`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FrameCommand {
+    /// Frame index within the action, from 0.
+    pub frame: usize,
+    /// The pose to send (the interpolated target, clamped to the joint limits — or the
+    /// previous safe pose when the target was blocked).
+    pub target: JointAngles,
+    /// The colliding pair if this frame's target was blocked.
+    pub blocked: Option<(LinkId, LinkId)>,
+    /// Whether the interpolated target had to be clamped to the joint limits.
+    pub clamped: bool,
+}
+
+/// Frame-by-frame playback of one action.
+#[derive(Debug, Clone)]
+pub struct ActionPlayer {
+    start: JointAngles,
+    waypoints: Vec<JointAngles>,
+    /// Frame at which each waypoint is reached.
+    ends: Vec<usize>,
+    settle_frames: usize,
+    frame: usize,
+    last_safe: JointAngles,
+    aborted: bool,
+    blocked: usize,
+    clamped: usize,
+    first_collision: Option<(usize, LinkId, LinkId)>,
+    policy: CollisionPolicy,
+}
+
+impl ActionPlayer {
+    /// Play `waypoints` (HMM state means, left to right) from the robot's pose `start`:
+    /// `durations[i]` seconds to move linearly into waypoint `i` from the one before it
+    /// (from `start` for `i = 0`), then hold the last waypoint for the configured settle
+    /// time.
+    ///
+    /// # Errors
+    /// [`Error::BadAction`] for empty or mismatched inputs, negative / non-finite
+    /// durations, a total over 10 minutes or a non-positive frame period;
+    /// [`Error::NonFiniteTarget`] for a non-finite pose.
+    pub fn new(
+        start: &JointAngles,
+        waypoints: &[JointAngles],
+        durations: &[f64],
+        frame_dt: f64,
+        config: &PlaybackConfig,
+    ) -> Result<Self> {
+        let bad = |reason: String| Err(Error::BadAction { reason });
+        if waypoints.is_empty() {
+            return bad("no waypoints".into());
+        }
+        if waypoints.len() != durations.len() {
+            return bad(format!(
+                "{} waypoints but {} durations (one duration per waypoint)",
+                waypoints.len(),
+                durations.len()
+            ));
+        }
+        if !(frame_dt.is_finite() && frame_dt > 0.0) {
+            return bad(format!("frame period {frame_dt} is not positive"));
+        }
+        ensure_finite(start)?;
+        for w in waypoints {
+            ensure_finite(w)?;
+        }
+        if let Some((i, d)) = durations
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.is_finite() && **d >= 0.0))
+        {
+            return bad(format!("duration {i} = {d} is not a non-negative number"));
+        }
+        let total: f64 = durations.iter().sum();
+        if total > 600.0 {
+            return bad(format!("total duration {total} s exceeds 600 s"));
+        }
+        let mut ends = Vec::with_capacity(durations.len());
+        let mut acc = 0usize;
+        for d in durations {
+            acc += ((d / frame_dt).round() as usize).max(1);
+            ends.push(acc);
+        }
+        Ok(ActionPlayer {
+            start: *start,
+            waypoints: waypoints.to_vec(),
+            ends,
+            settle_frames: (config.settle / frame_dt).round() as usize,
+            frame: 0,
+            last_safe: *start,
+            aborted: false,
+            blocked: 0,
+            clamped: 0,
+            first_collision: None,
+            policy: config.policy,
+        })
+    }
+
+    /// Frames of motion (excluding the settle time).
+    #[must_use]
+    pub fn motion_frames(&self) -> usize {
+        self.ends.last().copied().unwrap_or(0)
+    }
+
+    /// All frames, settle time included.
+    #[must_use]
+    pub fn total_frames(&self) -> usize {
+        self.motion_frames() + self.settle_frames
+    }
+
+    /// The interpolated (unchecked, unclamped) target of frame `frame` (frame 0 is the
+    /// first step away from the start; frames past the end give the last waypoint).
+    #[must_use]
+    pub fn target_at(&self, frame: usize) -> JointAngles {
+        let f = frame + 1;
+        let Some(seg) = self.ends.iter().position(|&e| f <= e) else {
+            return self.waypoints[self.waypoints.len() - 1];
+        };
+        let begin = if seg == 0 { 0 } else { self.ends[seg - 1] };
+        let from = if seg == 0 {
+            self.start
+        } else {
+            self.waypoints[seg - 1]
+        };
+        let to = self.waypoints[seg];
+        let a = (f - begin) as f64 / (self.ends[seg] - begin) as f64;
+        let mut q = [0.0; N_DOF];
+        for i in 0..N_DOF {
+            q[i] = from[i] + a * (to[i] - from[i]);
+        }
+        q
+    }
+
+    /// Whether every frame has been issued.
+    #[must_use]
+    pub fn is_done(&self) -> bool {
+        self.frame >= self.total_frames()
+    }
+
+    /// The next frame's command, guard-checked; `None` once the action is over.
+    ///
+    /// # Errors
+    /// Propagates guard errors (none for the finite poses this player holds).
+    pub fn next_command(&mut self, guard: &CollisionGuard) -> Result<Option<FrameCommand>> {
+        if self.is_done() {
+            return Ok(None);
+        }
+        let frame = self.frame;
+        self.frame += 1;
+        if self.aborted {
+            self.blocked += 1;
+            return Ok(Some(FrameCommand {
+                frame,
+                target: self.last_safe,
+                blocked: None,
+                clamped: false,
+            }));
+        }
+        let raw = self.target_at(frame);
+        let (target, mask) = guard.model().limits().clamp(&raw)?;
+        let clamped = !mask.is_empty();
+        if clamped {
+            self.clamped += 1;
+        }
+        match guard.first_collision(&target)? {
+            None => {
+                self.last_safe = target;
+                Ok(Some(FrameCommand {
+                    frame,
+                    target,
+                    blocked: None,
+                    clamped,
+                }))
+            }
+            Some(pair) => {
+                self.blocked += 1;
+                if self.first_collision.is_none() {
+                    self.first_collision = Some((frame, pair.0, pair.1));
+                }
+                if self.policy == CollisionPolicy::Abort {
+                    self.aborted = true;
+                }
+                Ok(Some(FrameCommand {
+                    frame,
+                    target: self.last_safe,
+                    blocked: Some(pair),
+                    clamped,
+                }))
+            }
+        }
+    }
+
+    /// Frames whose target was withheld.
+    #[must_use]
+    pub fn blocked_frames(&self) -> usize {
+        self.blocked
+    }
+
+    /// Frames whose target was clamped to the joint limits.
+    #[must_use]
+    pub fn clamped_frames(&self) -> usize {
+        self.clamped
+    }
+
+    /// Whether a collision was predicted (the action counts as failed, §II-B).
+    #[must_use]
+    pub fn failed_by_collision(&self) -> bool {
+        self.first_collision.is_some()
+    }
+
+    /// The first predicted collision: frame and link pair.
+    #[must_use]
+    pub fn first_collision(&self) -> Option<(usize, LinkId, LinkId)> {
+        self.first_collision
+    }
+}
+
+/// The outcome of one played action.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PlaybackResult {
+    /// The object observation before the action (in the origin passed in).
+    pub start_object: Observation,
+    /// The object observation after the action and the settle time.
+    pub final_object: Observation,
+    /// Frames stepped (motion + settle).
+    pub frames: usize,
+    /// Frames whose target was withheld by the guard.
+    pub blocked_frames: usize,
+    /// Whether the guard predicted a collision (the action is marked as not succeeding).
+    pub failed_by_collision: bool,
+    /// The first predicted collision: frame and link pair.
+    pub first_collision: Option<(usize, LinkId, LinkId)>,
+    /// Frames whose interpolated target was clamped to the joint limits.
+    pub clamped_frames: usize,
+    /// Largest |measured − commanded| joint error over the action, rad.
+    pub max_tracking_error: f64,
+}
+
+/// Play one action in the simulated world and observe the object in `origin` (usually
+/// [`World::robot_origin`]). The robot starts from wherever it is.
+///
+/// # Errors
+/// As [`ActionPlayer::new`].
+pub fn play_action(
+    world: &mut World,
+    guard: &CollisionGuard,
+    waypoints: &[JointAngles],
+    durations: &[f64],
+    origin: &Origin,
+    config: &PlaybackConfig,
+) -> Result<PlaybackResult> {
+    let start = world.commanded();
+    let mut player = ActionPlayer::new(&start, waypoints, durations, world.frame_dt(), config)?;
+    let start_object = world.box_observation(origin);
+    let mut max_err: f64 = 0.0;
+    while let Some(cmd) = player.next_command(guard)? {
+        world.command(&cmd.target)?;
+        world.step();
+        let q = world.joint_angles();
+        let sent = world.commanded();
+        for i in 0..N_DOF {
+            max_err = max_err.max((q[i] - sent[i]).abs());
+        }
+    }
+    Ok(PlaybackResult {
+        start_object,
+        final_object: world.box_observation(origin),
+        frames: player.total_frames(),
+        blocked_frames: player.blocked_frames(),
+        failed_by_collision: player.failed_by_collision(),
+        first_collision: player.first_collision(),
+        clamped_frames: player.clamped_frames(),
+        max_tracking_error: max_err,
+    })
+}
+
+/// Waypoints and durations from a demonstrated joint trajectory, the way a trained
+/// left-to-right HMM's state means summarise it: the trajectory cut into `states` equal
+/// time bins, the mean pose of each bin, and each bin's length as the duration to reach
+/// its mean. For tests and examples that need an "HMM-like" action without the `hmm`
+/// crate.
+///
+/// # Errors
+/// [`Error::BadAction`] if `states` is 0 or exceeds the trajectory length.
+pub fn bin_means(
+    trajectory: &[JointAngles],
+    states: usize,
+    frame_dt: f64,
+) -> Result<(Vec<JointAngles>, Vec<f64>)> {
+    if states == 0 || states > trajectory.len() {
+        return Err(Error::BadAction {
+            reason: format!(
+                "{states} states for a trajectory of {} frames",
+                trajectory.len()
+            ),
+        });
+    }
+    let n = trajectory.len();
+    let mut means = Vec::with_capacity(states);
+    let mut durations = Vec::with_capacity(states);
+    for s in 0..states {
+        let (a, b) = (s * n / states, (s + 1) * n / states);
+        let mut m = [0.0; N_DOF];
+        for q in &trajectory[a..b] {
+            for i in 0..N_DOF {
+                m[i] += q[i];
+            }
+        }
+        for v in &mut m {
+            *v /= (b - a) as f64;
+        }
+        means.push(m);
+        durations.push((b - a) as f64 * frame_dt);
+    }
+    Ok((means, durations))
+}

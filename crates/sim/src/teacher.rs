@@ -1,0 +1,1155 @@
+//! The simulated teacher (DESIGN.md "One box, two bodies"): the robot's kinematic chain
+//! scaled to adult size, standing at its own table with its own copy of the box, performing
+//! scripted demonstrations with human variation, and emitting what a motion-capture system
+//! would — the 9 joint angles (already in robot DOF space) and the box's pose, every 120 Hz
+//! frame, each with a capture timestamp.
+//!
+//! # Body and hands
+//!
+//! The arms are the robot's chain ×[`crate::TeacherSpec::scale`], driven by position
+//! motors and gravity-compensated (as a human's motor control is). The hands are not the
+//! robot's 5 cm mittens but **claws**: a palm plate with a fixed finger pad on the inner
+//! side and a thumb pad on the outer side that slides to pinch, held level by a wrist. The
+//! wrist and fingers are the human DOF that the 9 robot angles do not capture — which is why
+//! the teacher can lift the box with one hand (pinch) and the robot cannot. Every box
+//! outcome comes from the teacher's own physics: nothing moves the box but contacts.
+//!
+//! # Demonstrations
+//!
+//! Each [`ActionKind`] is a short script of keyframes: wrist targets relative to the box
+//! (solved by inverse kinematics, with the instructor's posture as the null-space
+//! reference), wrist yaw and grip. Human variation per demonstration, seeded
+//! (`rand_chacha`):
+//!
+//! | variation | value |
+//! |---|---|
+//! | speed | instructor speed × U(0.9, 1.1), clamped to 0.7–1.3 |
+//! | amplitude (push distance, lift height) | instructor amplitude × U(0.92, 1.08) |
+//! | joint noise | N(0, instructor `noise_deg`) per DOF per keyframe, in the posture; keyframes that touch the box keep their hand target (the noise goes into the arm's redundancy) |
+//! | sloppy (probability `sloppy_probability`) | 3× noise on free keyframes, ±30 % uneven segment timing, one hesitation of 0.3–0.6 s |
+//!
+//! Interpolation between keyframes is smoothstep (zero velocity at each keyframe), with a
+//! still lead-in of 0.3 s and a still tail of 0.6 s so that variance-based segmentation
+//! (paper §II-A) sees the start and end.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rapier3d::prelude::*;
+
+use crate::convert::{pose_from_parry, pose_to_parry};
+use crate::dof::{JointAngles, LEFT_ARM, N_DOF, RIGHT_ARM};
+use crate::error::{Error, Result};
+use crate::ik::{Goal, solve};
+use crate::model::{LinkId, RobotModel};
+use crate::origin::{Observation, Origin};
+use crate::physics::{Station, body_groups};
+use crate::scene::{ClawSpec, Scene};
+
+/// The scripted actions (paper Fig. 3a pushes, §IV-B lifts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum ActionKind {
+    /// Push the box away from the body (right hand).
+    PushForward,
+    /// Push the box to the teacher's left (right hand on its right face).
+    PushLeft,
+    /// Push the box to the teacher's right (left hand on its left face).
+    PushRight,
+    /// Pinch the box with the right hand and lift it to chest height.
+    LiftOneHand,
+    /// Squeeze the box between both hands and lift it to chest height.
+    LiftTwoHands,
+}
+
+impl ActionKind {
+    /// All actions.
+    pub const ALL: [ActionKind; 5] = [
+        ActionKind::PushForward,
+        ActionKind::PushLeft,
+        ActionKind::PushRight,
+        ActionKind::LiftOneHand,
+        ActionKind::LiftTwoHands,
+    ];
+
+    /// Number of hands the action uses.
+    #[must_use]
+    pub fn hands(self) -> u8 {
+        match self {
+            ActionKind::LiftTwoHands => 2,
+            _ => 1,
+        }
+    }
+
+    /// A snake_case label.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionKind::PushForward => "push_forward",
+            ActionKind::PushLeft => "push_left",
+            ActionKind::PushRight => "push_right",
+            ActionKind::LiftOneHand => "lift_one_hand",
+            ActionKind::LiftTwoHands => "lift_two_hands",
+        }
+    }
+}
+
+/// Number of small variants of each action (0, 1, 2).
+pub const VARIANTS: u8 = 3;
+
+/// A scripted action and its variant: 0 = the plain action; 1 = farther (longer push,
+/// higher lift); 2 = a different path (push with the hand lower; lift then draw the box
+/// towards the chest (two hands) or carry it to the right (one hand)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub struct Action {
+    /// What is done.
+    pub kind: ActionKind,
+    /// Which small variant, `0..VARIANTS`.
+    pub variant: u8,
+}
+
+impl Action {
+    /// Variant 0 of `kind`.
+    #[must_use]
+    pub fn plain(kind: ActionKind) -> Self {
+        Action { kind, variant: 0 }
+    }
+}
+
+/// One instructor's style.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Instructor {
+    /// Name, copied into each demonstration.
+    pub name: String,
+    /// Mean speed factor (1 = the script's timing).
+    pub speed: f64,
+    /// Mean amplitude factor.
+    pub amplitude: f64,
+    /// Joint noise standard deviation, degrees.
+    pub noise_deg: f64,
+    /// Probability that a demonstration is sloppy.
+    pub sloppy_probability: f64,
+    /// Posture offset added to every keyframe's posture (elbows out, shoulders up...), rad.
+    pub posture: JointAngles,
+}
+
+/// Builder for [`Instructor`].
+///
+/// | name | default | meaning | range |
+/// |---|---|---|---|
+/// | `speed` | 1.0 | mean speed factor | 0.7–1.3 |
+/// | `amplitude` | 1.0 | mean amplitude factor | 0.8–1.2 |
+/// | `noise_deg` | 1.5 | joint noise σ, degrees | 0–3 |
+/// | `sloppy_probability` | 0.1 | chance of a sloppy demonstration | 0–1 |
+/// | `posture` | zeros | posture offset, rad | each within ±0.2 |
+#[must_use]
+#[derive(Debug, Clone)]
+pub struct InstructorBuilder(Instructor);
+
+impl InstructorBuilder {
+    /// Mean speed factor.
+    pub fn speed(mut self, v: f64) -> Self {
+        self.0.speed = v;
+        self
+    }
+    /// Mean amplitude factor.
+    pub fn amplitude(mut self, v: f64) -> Self {
+        self.0.amplitude = v;
+        self
+    }
+    /// Joint noise σ, degrees.
+    pub fn noise_deg(mut self, v: f64) -> Self {
+        self.0.noise_deg = v;
+        self
+    }
+    /// Chance of a sloppy demonstration.
+    pub fn sloppy_probability(mut self, v: f64) -> Self {
+        self.0.sloppy_probability = v;
+        self
+    }
+    /// Posture offset.
+    pub fn posture(mut self, v: JointAngles) -> Self {
+        self.0.posture = v;
+        self
+    }
+    /// Validate and build.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the parameter out of range.
+    pub fn build(self) -> Result<Instructor> {
+        let i = self.0;
+        let check = |field: &'static str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::Config {
+                    field,
+                    reason: format!("must be in [{lo}, {hi}], got {v}"),
+                })
+            }
+        };
+        check("speed", i.speed, 0.7, 1.3)?;
+        check("amplitude", i.amplitude, 0.8, 1.2)?;
+        check("noise_deg", i.noise_deg, 0.0, 3.0)?;
+        check("sloppy_probability", i.sloppy_probability, 0.0, 1.0)?;
+        for &p in &i.posture {
+            check("posture", p, -0.2, 0.2)?;
+        }
+        Ok(i)
+    }
+}
+
+impl Instructor {
+    /// A builder with the defaults of the table on [`InstructorBuilder`].
+    pub fn builder(name: impl Into<String>) -> InstructorBuilder {
+        InstructorBuilder(Instructor {
+            name: name.into(),
+            speed: 1.0,
+            amplitude: 1.0,
+            noise_deg: 1.5,
+            sloppy_probability: 0.1,
+            posture: [0.0; N_DOF],
+        })
+    }
+
+    /// Three instructors with different styles and speeds (paper §IV-C): a brisk precise
+    /// one, a slow one who keeps the elbows high, a quick loose one.
+    #[must_use]
+    pub fn roster() -> Vec<Instructor> {
+        let mk = |name: &str, speed, amp, noise, sloppy, posture| Instructor {
+            name: name.to_owned(),
+            speed,
+            amplitude: amp,
+            noise_deg: noise,
+            sloppy_probability: sloppy,
+            posture,
+        };
+        vec![
+            mk("ana", 1.1, 1.0, 1.0, 0.05, [0.0; N_DOF]),
+            mk(
+                "ben",
+                0.8,
+                1.05,
+                1.5,
+                0.1,
+                [0.0, -0.05, 0.06, 0.05, -0.06, -0.05, -0.06, -0.05, -0.06],
+            ),
+            mk(
+                "chloe",
+                1.2,
+                0.95,
+                2.0,
+                0.15,
+                [0.03, 0.04, -0.03, -0.05, 0.05, 0.04, 0.03, 0.05, 0.05],
+            ),
+        ]
+    }
+}
+
+/// One motion-capture frame.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MocapFrame {
+    /// Frame number within the demonstration, from 0.
+    pub seq: u64,
+    /// Capture time of the joint angles, s (the caller's time base).
+    pub joint_time: f64,
+    /// The teacher's 9 joint angles in robot DOF order, radians (already extracted: the
+    /// `retarget` crate's linear map applies as to any joint stream).
+    pub joints: JointAngles,
+    /// Capture time of the object pose, s.
+    pub object_time: f64,
+    /// The box's pose in O_v.
+    pub object_pose: Isometry3<f64>,
+}
+
+/// A recorded demonstration with its ground truth.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Demonstration {
+    /// The scripted action (ground truth for scoring experiments).
+    pub action: Action,
+    /// Hands used.
+    pub hands: u8,
+    /// Who demonstrated.
+    pub instructor: String,
+    /// The seed of its variation.
+    pub seed: u64,
+    /// Speed factor used.
+    pub speed: f64,
+    /// Amplitude factor used.
+    pub amplitude: f64,
+    /// Whether it was a sloppy one.
+    pub sloppy: bool,
+    /// Largest inverse-kinematics error of a box-touching keyframe, m (a scripting check).
+    pub max_ik_error: f64,
+    /// The frames, 120 Hz.
+    pub frames: Vec<MocapFrame>,
+}
+
+impl Demonstration {
+    /// The joint-angle sequence.
+    #[must_use]
+    pub fn joint_trajectory(&self) -> Vec<JointAngles> {
+        self.frames.iter().map(|f| f.joints).collect()
+    }
+
+    /// The box pose (O_v) at the first frame; identity if there are no frames.
+    #[must_use]
+    pub fn object_start(&self) -> Isometry3<f64> {
+        self.frames
+            .first()
+            .map_or(Isometry3::identity(), |f| f.object_pose)
+    }
+
+    /// The box pose (O_v) at the last frame; identity if there are no frames.
+    #[must_use]
+    pub fn object_end(&self) -> Isometry3<f64> {
+        self.frames
+            .last()
+            .map_or(Isometry3::identity(), |f| f.object_pose)
+    }
+}
+
+/// A keyframe of a script.
+#[derive(Debug, Clone)]
+struct Key {
+    /// Wrist targets (base frame) for the left and right hand; `None` = follow the posture.
+    targets: [Option<Point3<f64>>; 2],
+    posture: JointAngles,
+    yaw: [f64; 2],
+    grip: [f64; 2],
+    /// Seconds to reach this key from the previous one, at speed 1.
+    duration: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Claw {
+    palm: RigidBodyHandle,
+    thumb: RigidBodyHandle,
+    forearm: RigidBodyHandle,
+    wrist: ImpulseJointHandle,
+    grip: ImpulseJointHandle,
+    /// Wrist point in the forearm body frame.
+    anchor: Vector3<f64>,
+    /// Thumb travel from open to touching the finger pad, m.
+    travel: f64,
+    force: f64,
+}
+
+/// The teacher at its table.
+pub struct Teacher {
+    station: Station,
+    model: RobotModel,
+    scene: Scene,
+    claws: [Claw; 2],
+    yaw: [f64; 2],
+    grip: [f64; 2],
+}
+
+impl std::fmt::Debug for Teacher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Teacher")
+            .field("scene", &self.scene.source())
+            .finish_non_exhaustive()
+    }
+}
+
+/// +1 for the right hand (the midline is at +y), −1 for the left.
+fn inner(hand: usize) -> f64 {
+    if hand == 0 { -1.0 } else { 1.0 }
+}
+
+/// Waist lean of the one-handed postures: the teacher bends forward to reach across.
+const LEAN: f64 = 0.3;
+
+/// `[0, p, r, t, e, p, −r, −t, e]`: a symmetric posture from left-arm angles.
+fn both(p: f64, r: f64, t: f64, e: f64) -> JointAngles {
+    [0.0, p, r, t, e, p, -r, -t, e]
+}
+
+/// The right arm at `(p, r, t, e)` (left-arm sign convention), the left arm at `rest`.
+fn right(rest: &JointAngles, p: f64, r: f64, t: f64, e: f64) -> JointAngles {
+    let mut q = *rest;
+    q[0] = LEAN;
+    q[5] = p;
+    q[6] = -r;
+    q[7] = -t;
+    q[8] = e;
+    q
+}
+
+/// Mirror of [`right`] for the left arm.
+fn left(rest: &JointAngles, p: f64, r: f64, t: f64, e: f64) -> JointAngles {
+    let mut q = *rest;
+    q[0] = LEAN;
+    q[1] = p;
+    q[2] = r;
+    q[3] = t;
+    q[4] = e;
+    q
+}
+
+impl Teacher {
+    /// Build the teacher's world from the scene and the robot model (scaled by the scene's
+    /// teacher scale).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for bad scale factors, [`Error::Physics`] if rapier refuses a joint.
+    pub fn new(scene: &Scene, robot: &RobotModel) -> Result<Self> {
+        let spec = &scene.teacher;
+        let model = robot.scaled(spec.scale, spec.mass_scale)?;
+        let mut station =
+            Station::build(&scene.physics, &scene.box_spec, &spec.station, &model, true)?;
+        let forearms = [LinkId::LForearm, LinkId::RForearm];
+        let hands = [LinkId::LHand, LinkId::RHand];
+        let zero = model.forward_kinematics(&[0.0; N_DOF]);
+        let mut claws = Vec::with_capacity(2);
+        for hand in 0..2 {
+            let forearm = station
+                .body
+                .bodies
+                .iter()
+                .find(|(l, _)| *l == forearms[hand])
+                .map(|&(_, h)| h)
+                .ok_or_else(|| Error::Physics {
+                    reason: "teacher forearm body missing".into(),
+                })?;
+            let anchor = (zero[forearms[hand].index()].inverse() * zero[hands[hand].index()])
+                .translation
+                .vector;
+            claws.push(build_claw(
+                &mut station.world,
+                &spec.hand,
+                forearm,
+                anchor,
+                inner(hand),
+                spec.station.gravity_compensation,
+            ));
+        }
+        let claws = [claws[0], claws[1]];
+        let mut t = Teacher {
+            station,
+            model,
+            scene: scene.clone(),
+            claws,
+            yaw: [0.0; 2],
+            grip: [0.0; 2],
+        };
+        t.reset();
+        Ok(t)
+    }
+
+    /// The teacher's (scaled) model.
+    #[must_use]
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The human origin O_h: the teacher's base frame, scaled by its size (3.5).
+    #[must_use]
+    pub fn origin(&self) -> Origin {
+        Origin {
+            pose: self.station.base,
+            scale: self.scene.teacher.scale,
+        }
+    }
+
+    /// Frame period, s.
+    #[must_use]
+    pub fn frame_dt(&self) -> f64 {
+        self.station.frame_dt
+    }
+
+    /// The box's pose in O_v.
+    #[must_use]
+    pub fn box_pose(&self) -> Isometry3<f64> {
+        self.station.boxb.pose(&self.station.world)
+    }
+
+    /// The box's start pose in O_v.
+    #[must_use]
+    pub fn box_start(&self) -> Isometry3<f64> {
+        self.station.boxb.start
+    }
+
+    /// The box observation relative to `origin` (see [`crate::World::box_observation`]).
+    #[must_use]
+    pub fn box_observation(&self, origin: &Origin) -> Observation {
+        origin.observe(&self.box_pose(), &Vector3::repeat(1.0))
+    }
+
+    /// Measured joint angles.
+    #[must_use]
+    pub fn joint_angles(&self) -> JointAngles {
+        self.station.body.joint_angles(&self.station.world)
+    }
+
+    /// Dynamic state bytes (body, claws, box), for determinism checks.
+    #[must_use]
+    pub fn state_bytes(&self) -> Vec<u8> {
+        let extra: Vec<RigidBodyHandle> =
+            self.claws.iter().flat_map(|c| [c.palm, c.thumb]).collect();
+        self.station.state_bytes(&extra)
+    }
+
+    /// Poses (teacher base frame) of the two claws' palms and thumbs (debugging aid).
+    #[cfg(test)]
+    pub(crate) fn claw_poses(&self) -> Vec<Isometry3<f64>> {
+        let inv = self.station.base.inverse();
+        self.claws
+            .iter()
+            .flat_map(|c| [c.palm, c.thumb])
+            .filter_map(|h| self.station.world.bodies.get(h))
+            .map(|rb| inv * pose_from_parry(rb.position()))
+            .collect()
+    }
+
+    /// Teacher at rest, claws open and level, box at its start.
+    pub fn reset(&mut self) {
+        let rest = self.scene.teacher.station.rest_pose;
+        self.station.reset(&rest);
+        self.yaw = [0.0; 2];
+        self.grip = [0.0; 2];
+        let base_rot = self.station.base.rotation;
+        for c in &self.claws {
+            let Some(fa) = self.station.world.bodies.get(c.forearm) else {
+                continue;
+            };
+            let fa = pose_from_parry(fa.position());
+            let wrist =
+                Isometry3::from_parts(Translation3::from(fa * Point3::from(c.anchor)), base_rot);
+            let thumb_rel = self.station.world.impulse_joints.get(c.grip).map(|j| {
+                pose_from_parry(&j.data.local_frame1)
+                    * pose_from_parry(&j.data.local_frame2).inverse()
+            });
+            for (h, rel) in [(c.palm, Some(Isometry3::identity())), (c.thumb, thumb_rel)] {
+                if let (Some(rb), Some(rel)) = (self.station.world.bodies.get_mut(h), rel) {
+                    rb.set_position(pose_to_parry(&(wrist * rel)), true);
+                    rb.set_linvel(Vector::ZERO, true);
+                    rb.set_angvel(Vector::ZERO, true);
+                }
+            }
+        }
+        self.apply_hand_targets();
+    }
+
+    /// Update wrist frames (claws level at the current yaw) and thumb set-points.
+    fn apply_hand_targets(&mut self) {
+        let base_rot = self.station.base.rotation;
+        let yaw = self.yaw;
+        let grip = self.grip;
+        let claws = self.claws;
+        update_hands(&mut self.station.world, &claws, &base_rot, &yaw, &grip);
+    }
+
+    /// One frame with the given body set-point, wrist yaws and grips.
+    pub(crate) fn step(&mut self, q: &JointAngles, yaw: [f64; 2], grip: [f64; 2]) {
+        let (q, _) = match self.model.limits().clamp(q) {
+            Ok(v) => v,
+            Err(_) => (*self.station.target(), crate::DofMask::EMPTY),
+        };
+        self.station.set_target(&q);
+        self.yaw = yaw;
+        self.grip = grip;
+        let base_rot = self.station.base.rotation;
+        let claws = self.claws;
+        self.station.step_frame(&mut |w| {
+            update_hands(w, &claws, &base_rot, &yaw, &grip);
+        });
+    }
+
+    /// The box's start in the teacher's base frame.
+    fn box_in_base(&self) -> Point3<f64> {
+        let p = self.station.base.inverse() * self.station.boxb.start;
+        Point3::from(p.translation.vector)
+    }
+
+    /// Perform one demonstration from the initial state (teacher at rest, box at its start)
+    /// and record it. `start_time` is the capture time of frame 0 (the caller's clock).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a non-finite `start_time` or a variant out of range.
+    pub fn demonstrate(
+        &mut self,
+        action: Action,
+        instructor: &Instructor,
+        seed: u64,
+        start_time: f64,
+    ) -> Result<Demonstration> {
+        if !start_time.is_finite() {
+            return Err(Error::Config {
+                field: "start_time",
+                reason: "must be finite".into(),
+            });
+        }
+        if action.variant >= VARIANTS {
+            return Err(Error::Config {
+                field: "variant",
+                reason: format!("must be < {VARIANTS}, got {}", action.variant),
+            });
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let speed = (instructor.speed * rng.random_range(0.9..1.1)).clamp(0.7, 1.3);
+        let amplitude = instructor.amplitude * rng.random_range(0.92..1.08);
+        let sloppy = rng.random::<f64>() < instructor.sloppy_probability;
+        let keys = self.script(action, amplitude);
+        let noise =
+            Normal::new(0.0, instructor.noise_deg.to_radians()).map_err(|e| Error::Config {
+                field: "noise_deg",
+                reason: e.to_string(),
+            })?;
+        let rest = self.scene.teacher.station.rest_pose;
+        let mut joint_keys = Vec::with_capacity(keys.len());
+        let mut max_ik_error: f64 = 0.0;
+        let mut prev = rest;
+        for key in &keys {
+            let precise = key.targets.iter().any(Option::is_some);
+            let gain = if sloppy && !precise { 3.0 } else { 1.0 };
+            let mut reference = key.posture;
+            for i in 0..N_DOF {
+                reference[i] += instructor.posture[i] + gain * noise.sample(&mut rng);
+            }
+            let mut goals = Vec::new();
+            let mut free = [false; N_DOF];
+            for hand in 0..2 {
+                if let Some(t) = key.targets[hand] {
+                    goals.push(Goal {
+                        link: [LinkId::LHand, LinkId::RHand][hand],
+                        local: Point3::origin(),
+                        target: t,
+                    });
+                    for i in [LEFT_ARM, RIGHT_ARM][hand] {
+                        free[i] = true;
+                    }
+                }
+            }
+            // A leaning posture lets the waist help the reach (one-handed actions).
+            if key.posture[0] > 0.05 && !goals.is_empty() {
+                free[0] = true;
+            }
+            let q = if goals.is_empty() {
+                reference
+            } else {
+                // Start from the previous keyframe's arms where they are free so that the
+                // solution stays on the same branch, regularised to the noisy posture.
+                let mut start = reference;
+                for i in 0..N_DOF {
+                    if free[i] {
+                        start[i] = 0.5 * (reference[i] + prev[i]);
+                    }
+                }
+                let (q, err) = solve(&self.model, &start, &reference, &goals, &free, 2e-4)?;
+                max_ik_error = max_ik_error.max(err);
+                if std::env::var("IKDBG").is_ok() {
+                    eprintln!(
+                        "key err {err:.4} targets {:?} q {:?}",
+                        key.targets,
+                        q.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>()
+                    );
+                }
+                q
+            };
+            let (q, _) = self.model.limits().clamp(&q)?;
+            prev = q;
+            joint_keys.push(q);
+        }
+        // Timing.
+        let dt = self.station.frame_dt;
+        let mut segments: Vec<(f64, usize)> = Vec::with_capacity(keys.len() + 1);
+        let hesitate = sloppy.then(|| rng.random_range(0..keys.len().max(1)));
+        for (k, key) in keys.iter().enumerate() {
+            let jitter = if sloppy {
+                rng.random_range(0.75..1.3)
+            } else {
+                rng.random_range(0.95..1.05)
+            };
+            segments.push((key.duration * jitter / speed, k));
+            if hesitate == Some(k) && k + 1 < keys.len() {
+                segments.push((rng.random_range(0.3..0.6), k));
+            }
+        }
+
+        self.reset();
+        let mut frames = Vec::new();
+        let mut seq = 0u64;
+        let mut record = |t: &Teacher, frames: &mut Vec<MocapFrame>, seq: &mut u64| {
+            let time = start_time + *seq as f64 * dt;
+            frames.push(MocapFrame {
+                seq: *seq,
+                joint_time: time,
+                joints: t.joint_angles(),
+                object_time: time,
+                object_pose: t.box_pose(),
+            });
+            *seq += 1;
+        };
+        let still = |t: &mut Teacher,
+                     frames: &mut Vec<MocapFrame>,
+                     seq: &mut u64,
+                     secs: f64,
+                     q: JointAngles,
+                     yaw,
+                     grip| {
+            for _ in 0..(secs / dt).round() as usize {
+                t.step(&q, yaw, grip);
+                record(t, frames, seq);
+            }
+        };
+        still(self, &mut frames, &mut seq, 0.3, rest, [0.0; 2], [0.0; 2]);
+        let mut q0 = rest;
+        let mut yaw0 = [0.0; 2];
+        let mut grip0 = [0.0; 2];
+        let mut last_key = usize::MAX;
+        for &(secs, k) in &segments {
+            let (q1, yaw1, grip1) = if last_key == k {
+                // Hesitation: hold the key just reached.
+                (q0, yaw0, grip0)
+            } else {
+                (joint_keys[k], keys[k].yaw, keys[k].grip)
+            };
+            let n = ((secs / dt).round() as usize).max(1);
+            for i in 1..=n {
+                let s = i as f64 / n as f64;
+                let a = s * s * (3.0 - 2.0 * s);
+                let mut q = [0.0; N_DOF];
+                for j in 0..N_DOF {
+                    q[j] = q0[j] + a * (q1[j] - q0[j]);
+                }
+                let lerp2 =
+                    |x: [f64; 2], y: [f64; 2]| [x[0] + a * (y[0] - x[0]), x[1] + a * (y[1] - x[1])];
+                self.step(&q, lerp2(yaw0, yaw1), lerp2(grip0, grip1));
+                record(self, &mut frames, &mut seq);
+                #[cfg(test)]
+                if std::env::var("CLAWDBG").is_ok() && seq % 30 == 0 {
+                    let c = self.claw_poses();
+                    let b = self.station.base.inverse() * self.box_pose();
+                    let fk = self.model.forward_kinematics(&self.joint_angles());
+                    eprintln!(
+                        "seq {seq} Rclaw {:.3?} Rwrist {:.3?} box {:.3?} qerr {:.3}",
+                        c[2].translation.vector.as_slice(),
+                        fk[LinkId::RHand.index()].translation.vector.as_slice(),
+                        b.translation.vector.as_slice(),
+                        (0..9)
+                            .map(|j| (self.joint_angles()[j] - q[j]).abs())
+                            .fold(0.0, f64::max)
+                    );
+                }
+            }
+            q0 = q1;
+            yaw0 = yaw1;
+            grip0 = grip1;
+            last_key = k;
+        }
+        still(self, &mut frames, &mut seq, 0.6, q0, yaw0, grip0);
+        Ok(Demonstration {
+            action,
+            hands: action.kind.hands(),
+            instructor: instructor.name.clone(),
+            seed,
+            speed,
+            amplitude,
+            sloppy,
+            max_ik_error,
+            frames,
+        })
+    }
+
+    /// The nominal keyframes of an action.
+    fn script(&self, action: Action, amplitude: f64) -> Vec<Key> {
+        let spec = &self.scene.teacher.hand;
+        let [pl, w, t] = spec.palm;
+        let h = spec.pad_height;
+        let c = spec.inner_offset;
+        let b = self.box_in_base();
+        let half = Vector3::from(self.scene.box_spec.size) * 0.5;
+        let rest = self.scene.teacher.station.rest_pose;
+        let v = action.variant;
+        // Wrist height that centres the pads on the box's mid-height.
+        let mid_z = b.z + 0.5 * t + 0.5 * h;
+        let far = if v == 1 { 1.3 } else { 1.0 };
+        let low = if v == 2 { -0.02 } else { 0.0 };
+        let key = |targets, posture, yaw, grip, duration| Key {
+            targets,
+            posture,
+            yaw,
+            grip,
+            duration,
+        };
+        match action.kind {
+            ActionKind::LiftTwoHands => {
+                // Inner pads on the box's ±y faces, pressed 6 mm in.
+                let depth = 0.006;
+                let wy = half.y - depth + c + 0.5 * w;
+                let wx = b.x - 0.5 * pl;
+                let lift = 0.32 * amplitude * far;
+                let sq = |x: f64, z: f64| {
+                    [
+                        Some(Point3::new(x, b.y + wy, z)),
+                        Some(Point3::new(x, b.y - wy, z)),
+                    ]
+                };
+                let pull = if v == 2 { 0.1 } else { 0.0 };
+                vec![
+                    key(
+                        [None, None],
+                        both(0.35, 0.8, 1.5, -0.3),
+                        [0.0; 2],
+                        [0.0; 2],
+                        1.0,
+                    ),
+                    key(
+                        [None, None],
+                        both(0.45, 0.5, 1.5, -0.4),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.8,
+                    ),
+                    key(
+                        sq(wx, mid_z),
+                        both(0.45, 0.0, 1.5, -0.4),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        sq(wx, mid_z + lift),
+                        both(-0.1, 0.0, 1.5, -0.4),
+                        [0.0; 2],
+                        [0.0; 2],
+                        1.2,
+                    ),
+                    key(
+                        sq(wx - pull, mid_z + lift + 0.5 * pull),
+                        both(-0.1, 0.0, 1.5, -0.4),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.6,
+                    ),
+                ]
+            }
+            ActionKind::LiftOneHand => {
+                // Right claw centred over the box (its centre is `c` inward of the wrist).
+                let wx = b.x - 0.5 * pl;
+                let wy = b.y - c;
+                let above = b.z + half.z + 0.5 * t + h + 0.04;
+                let grasp = b.z + half.z + 0.5 * t + 0.006;
+                let lift = 0.32 * amplitude * far;
+                let carry = if v == 2 { -0.12 } else { 0.0 };
+                let r = |p: Point3<f64>| [None, Some(p)];
+                let post = |p, rr, tt, e| {
+                    let mut q = right(&rest, p, rr, tt, e);
+                    q[0] = 0.55;
+                    q
+                };
+                vec![
+                    key(
+                        [None, None],
+                        post(1.5, 0.3, 0.0, -1.9),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.8,
+                    ),
+                    key(
+                        r(Point3::new(wx - 0.15, wy - 0.15, above + 0.05)),
+                        post(0.4, 0.1, 1.0, -1.3),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        r(Point3::new(wx, wy, above)),
+                        post(0.2, 0.0, 1.25, -1.2),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.8,
+                    ),
+                    key(
+                        r(Point3::new(wx, wy, grasp)),
+                        post(0.2, 0.0, 1.25, -1.1),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        r(Point3::new(wx, wy, grasp)),
+                        post(0.2, 0.0, 1.25, -1.1),
+                        [0.0; 2],
+                        [0.0, 1.0],
+                        0.5,
+                    ),
+                    key(
+                        r(Point3::new(wx, wy, grasp + lift)),
+                        post(-0.2, 0.0, 1.25, -1.3),
+                        [0.0; 2],
+                        [0.0, 1.0],
+                        1.2,
+                    ),
+                    key(
+                        r(Point3::new(wx, wy + carry, grasp + lift)),
+                        post(-0.2, 0.0, 1.25, -1.3),
+                        [0.0; 2],
+                        [0.0, 1.0],
+                        0.6,
+                    ),
+                ]
+            }
+            ActionKind::PushLeft | ActionKind::PushRight => {
+                // The pushing hand's inner pad on the box's near side face.
+                let hand = if action.kind == ActionKind::PushLeft {
+                    1
+                } else {
+                    0
+                };
+                let s = -inner(hand); // side of the box the hand starts on: −1 = right (−y)
+                let dist = 0.15 * amplitude * far;
+                let wy0 = b.y + s * (half.y + 0.006 + c + 0.5 * w);
+                let wx = b.x - 0.5 * pl;
+                let z = mid_z + low;
+                let at = |y: f64, z: f64| {
+                    let p = Some(Point3::new(wx, y, z));
+                    if hand == 0 { [p, None] } else { [None, p] }
+                };
+                let post = |p, rr, tt, e| {
+                    if hand == 0 {
+                        left(&rest, p, rr, tt, e)
+                    } else {
+                        right(&rest, p, rr, tt, e)
+                    }
+                };
+                vec![
+                    key(
+                        [None, None],
+                        post(1.5, 0.3, 0.0, -1.9),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.8,
+                    ),
+                    key(
+                        at(wy0 + s * 0.15, z + 0.12),
+                        post(0.6, 0.4, 1.3, -0.5),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        at(wy0 + s * 0.06, z),
+                        post(0.5, 0.3, 1.4, -0.4),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        at(wy0 - s * dist, z),
+                        post(0.5, 0.0, 1.5, -0.8),
+                        [0.0; 2],
+                        [0.0; 2],
+                        1.3,
+                    ),
+                    key(
+                        at(wy0 - s * dist + s * 0.08, z + 0.1),
+                        post(0.5, 0.1, 1.5, -0.6),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.6,
+                    ),
+                ]
+            }
+            ActionKind::PushForward => {
+                // Right claw turned +90° so that its thumb pad faces forward against the
+                // box's near face; the claw then extends along +y from the wrist.
+                let yaw = std::f64::consts::FRAC_PI_2;
+                let thumb_face = 0.5 * w - c; // behind the pad face to the wrist, along x
+                let wy = b.y - 0.5 * pl;
+                let wx0 = b.x - half.x - 0.006 - thumb_face;
+                let dist = 0.15 * amplitude * far;
+                let z = mid_z + low;
+                let r = |x: f64, z: f64| [None, Some(Point3::new(x, wy, z))];
+                let post = |p, rr, tt, e| right(&rest, p, rr, tt, e);
+                vec![
+                    key(
+                        [None, None],
+                        post(1.5, 0.3, 0.0, -1.9),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.8,
+                    ),
+                    key(
+                        r(wx0 - 0.15, z + 0.15),
+                        post(0.8, 0.2, 1.0, -1.2),
+                        [0.0, yaw],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        r(wx0 - 0.06, z),
+                        post(0.7, 0.1, 1.1, -1.0),
+                        [0.0, yaw],
+                        [0.0; 2],
+                        0.7,
+                    ),
+                    key(
+                        r(wx0 + dist, z),
+                        post(0.4, 0.0, 1.2, -0.5),
+                        [0.0, yaw],
+                        [0.0; 2],
+                        1.3,
+                    ),
+                    key(
+                        r(wx0 + dist - 0.1, z + 0.1),
+                        post(0.5, 0.1, 1.2, -0.7),
+                        [0.0, yaw],
+                        [0.0; 2],
+                        0.6,
+                    ),
+                ]
+            }
+        }
+    }
+}
+
+/// Build one claw (palm + finger pad, thumb pad on a prismatic joint) attached to the
+/// forearm at `anchor` by a wrist joint whose frame is updated each substep.
+fn build_claw(
+    world: &mut PhysicsWorld,
+    spec: &ClawSpec,
+    forearm: RigidBodyHandle,
+    anchor: Vector3<f64>,
+    inner: f64,
+    gravity_compensation: bool,
+) -> Claw {
+    let [pl, w, t] = spec.palm;
+    let (h, tp, c) = (spec.pad_height, spec.pad_thickness, spec.inner_offset);
+    let gs = if gravity_compensation { 0.0 } else { 1.0 };
+    let f = |v: f64| v as f32;
+    let palm = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .gravity_scale(gs)
+            .can_sleep(false)
+            .build(),
+    );
+    let yc = inner * c;
+    let pad_z = -0.5 * t - 0.5 * h;
+    let material = |b: ColliderBuilder, mass: f64| {
+        b.mass(f(mass))
+            .friction(f(spec.friction))
+            .friction_combine_rule(CoefficientCombineRule::Average)
+            .collision_groups(body_groups())
+            .build()
+    };
+    let palm_c = material(
+        ColliderBuilder::cuboid(f(0.5 * pl), f(0.5 * w), f(0.5 * t)).translation(Vector::new(
+            f(0.5 * pl),
+            f(yc),
+            0.0,
+        )),
+        0.6 * spec.mass,
+    );
+    world
+        .colliders
+        .insert_with_parent(palm_c, palm, &mut world.bodies);
+    let finger_c = material(
+        ColliderBuilder::cuboid(f(0.5 * pl), f(0.5 * tp), f(0.5 * h)).translation(Vector::new(
+            f(0.5 * pl),
+            f(yc + inner * (0.5 * w - 0.5 * tp)),
+            f(pad_z),
+        )),
+        0.4 * spec.mass,
+    );
+    world
+        .colliders
+        .insert_with_parent(finger_c, palm, &mut world.bodies);
+    let thumb = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .gravity_scale(gs)
+            .can_sleep(false)
+            .build(),
+    );
+    let thumb_c = material(
+        ColliderBuilder::cuboid(f(0.5 * pl), f(0.5 * tp), f(0.5 * h)),
+        0.25 * spec.mass,
+    );
+    world
+        .colliders
+        .insert_with_parent(thumb_c, thumb, &mut world.bodies);
+    let wrist = world.impulse_joints.insert(
+        forearm,
+        palm,
+        GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
+            .local_frame1(Pose::from_translation(Vector::new(
+                f(anchor.x),
+                f(anchor.y),
+                f(anchor.z),
+            )))
+            .contacts_enabled(false)
+            .build(),
+        true,
+    );
+    // Thumb: slides along the claw's inner direction (its local x after this rotation).
+    let slide = if inner > 0.0 {
+        Rotation::from_rotation_arc(Vector::X, Vector::Y)
+    } else {
+        Rotation::from_rotation_arc(Vector::X, -Vector::Y)
+    };
+    let open = Vector::new(f(0.5 * pl), f(yc - inner * (0.5 * w - 0.5 * tp)), f(pad_z));
+    let travel = w - 2.0 * tp - 0.004;
+    let grip = world.impulse_joints.insert(
+        palm,
+        thumb,
+        GenericJointBuilder::new(JointAxesMask::LOCKED_PRISMATIC_AXES)
+            .local_frame1(Pose::from_parts(open, slide))
+            .local_frame2(Pose::from_parts(Vector::ZERO, slide))
+            .limits(JointAxis::LinX, [0.0, f(travel)])
+            .motor_model(JointAxis::LinX, MotorModel::ForceBased)
+            .motor_position(
+                JointAxis::LinX,
+                0.0,
+                f(20.0 * spec.grip_force),
+                f(spec.grip_force),
+            )
+            .motor_max_force(JointAxis::LinX, f(spec.grip_force))
+            .contacts_enabled(false)
+            .build(),
+        true,
+    );
+    Claw {
+        palm,
+        thumb,
+        forearm,
+        wrist,
+        grip,
+        anchor,
+        travel,
+        force: spec.grip_force,
+    }
+}
+
+/// Keep each claw level at its yaw (the human wrist) and drive its thumb (the fingers).
+fn update_hands(
+    world: &mut PhysicsWorld,
+    claws: &[Claw; 2],
+    base_rot: &UnitQuaternion<f64>,
+    yaw: &[f64; 2],
+    grip: &[f64; 2],
+) {
+    for (hand, c) in claws.iter().enumerate() {
+        let Some(fa) = world.bodies.get(c.forearm) else {
+            continue;
+        };
+        let fa_rot = pose_from_parry(fa.position()).rotation;
+        let desired = base_rot * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw[hand]);
+        let rel = fa_rot.inverse() * desired;
+        let frame1 = Isometry3::from_parts(Translation3::from(c.anchor), rel);
+        if let Some(j) = world.impulse_joints.get_mut(c.wrist, false) {
+            j.data.set_local_frame1(pose_to_parry(&frame1));
+        }
+        if let Some(j) = world.impulse_joints.get_mut(c.grip, false) {
+            // Closing aims past the finger pad so that the pinch is force limited.
+            let target = grip[hand].clamp(0.0, 1.0) * (c.travel + 0.02);
+            j.data.set_motor_position(
+                JointAxis::LinX,
+                target as f32,
+                (20.0 * c.force) as f32,
+                c.force as f32,
+            );
+        }
+    }
+}
