@@ -229,27 +229,64 @@ impl SparseHistogram {
         let layout = self.layout.project(keep)?;
         let src = self.layout.fields();
         let dst = layout.fields();
-        let mut moved: Vec<(u128, f64)> = self
-            .iter()
-            .map(|(k, w)| {
-                let key = keep
-                    .iter()
-                    .zip(dst)
-                    .fold(0u128, |acc, (&d, f)| acc | (src[d].raw(k.0) << f.shift));
-                (key, w)
-            })
-            .collect();
-        // Stable sort: cells merging into one keep their source order, so the sum (and the
-        // bytes it serialises to) is the same on every run.
+        let project = |k: CellKey| {
+            keep.iter()
+                .zip(dst)
+                .fold(0u128, |acc, (&d, f)| acc | (src[d].raw(k.0) << f.shift))
+        };
+        // At most one output cell per input cell.
+        let mut keys: Vec<CellKey> = Vec::with_capacity(self.len());
+        let mut weights: Vec<f64> = Vec::with_capacity(self.len());
+        // Keeping a leading run of dimensions (X-Y of Eq. 4 is dims 0 and 1) maps sorted keys
+        // to sorted keys: merge neighbours in one pass, with no sort and no scratch vector.
+        if keep.iter().enumerate().all(|(i, &d)| i == d) {
+            // The kept fields are the key's top bits: projecting is one shift.
+            let drop = src[keep.len() - 1].shift;
+            for (k, w) in self.iter() {
+                let p = CellKey(k.0 >> drop);
+                match keys.last() {
+                    Some(last) if *last == p => {
+                        if let Some(lw) = weights.last_mut() {
+                            *lw += w;
+                        }
+                    }
+                    _ => {
+                        keys.push(p);
+                        weights.push(w);
+                    }
+                }
+            }
+            return Ok(Self {
+                layout,
+                keys,
+                weights,
+                total: self.total,
+            });
+        }
+        let mut moved: Vec<(u128, f64)> = self.iter().map(|(k, w)| (project(k), w)).collect();
+        // Stable sort: cells merging into one are summed in their source (key) order, as in
+        // the pass above, so the result (and the bytes it serialises to) is the same on every
+        // run whichever path computed it.
         moved.sort_by_key(|e| e.0);
-        let mut cells: Vec<(CellKey, f64)> = Vec::with_capacity(moved.len());
         for (k, w) in moved {
-            match cells.last_mut() {
-                Some(last) if last.0.0 == k => last.1 += w,
-                _ => cells.push((CellKey(k), w)),
+            match keys.last() {
+                Some(last) if last.0 == k => {
+                    if let Some(lw) = weights.last_mut() {
+                        *lw += w;
+                    }
+                }
+                _ => {
+                    keys.push(CellKey(k));
+                    weights.push(w);
+                }
             }
         }
-        Ok(Self::from_sorted(layout, cells, self.total))
+        Ok(Self {
+            layout,
+            keys,
+            weights,
+            total: self.total,
+        })
     }
 
     /// Sum out the listed dimensions (strictly increasing); the complement of
