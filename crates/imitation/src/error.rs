@@ -38,6 +38,19 @@ pub enum Error {
         /// The value found.
         value: f64,
     },
+    /// An input holds a value of absurd magnitude (beyond [`hmm::MAX_ABS_VALUE`]): a unit or
+    /// parsing bug upstream. Refused like a non-finite value, since squaring it overflows.
+    #[error("{input}: component {index} is {value}, beyond ±{max}")]
+    Absurd {
+        /// Which input.
+        input: &'static str,
+        /// Index of the offending component.
+        index: usize,
+        /// The value found.
+        value: f64,
+        /// The largest magnitude accepted.
+        max: f64,
+    },
     /// A frame of the wrong length reached the segmenter.
     #[error("{input}: expected {expected} values, got {got}")]
     DimensionMismatch {
@@ -126,6 +139,17 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// The file ends inside its header line: it was cut off (or is empty).
+    #[error(
+        "{path}: truncated: the file ends after {found} bytes, inside its header",
+        path = path.display()
+    )]
+    TruncatedHeader {
+        /// The file.
+        path: PathBuf,
+        /// Bytes present.
+        found: u64,
+    },
     /// The body is shorter than the header says: the file was cut off.
     #[error(
         "{path}: truncated: the header promises {expected} body bytes, the file holds {found}",
@@ -178,14 +202,24 @@ pub enum Error {
 /// Result with this crate's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Refuses NaN and ±∞, naming the input and the component.
+/// Refuses NaN, ±∞ and absurd magnitudes, naming the input and the component.
 pub(crate) fn check_finite(input: &'static str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(Error::NonFinite {
-            input,
-            index,
-            value: values[index],
-        }),
-        None => Ok(()),
+    for (index, &value) in values.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(Error::NonFinite {
+                input,
+                index,
+                value,
+            });
+        }
+        if value.abs() > hmm::MAX_ABS_VALUE {
+            return Err(Error::Absurd {
+                input,
+                index,
+                value,
+                max: hmm::MAX_ABS_VALUE,
+            });
+        }
     }
+    Ok(())
 }

@@ -374,8 +374,8 @@ impl Learner {
     /// Processes one input at time `now_ns` (the injected clock) and reports what happened.
     ///
     /// # Errors
-    /// [`Error::NonFinite`], [`Error::StateOffGrid`] or [`Error::NoGoalState`] for a bad
-    /// input, which then changes nothing.
+    /// [`Error::NonFinite`], [`Error::Absurd`], [`Error::StateOffGrid`] or
+    /// [`Error::NoGoalState`] for a bad input, which then changes nothing.
     pub fn step(&mut self, input: Input, now_ns: u64) -> Result<Vec<Output>> {
         let mut out = Vec::new();
         match input {
@@ -495,7 +495,18 @@ impl Learner {
         let s_end = self.teacher_object;
         let (start_ns, end_ns, n_frames) = (segment.start_ns, segment.end_ns, segment.len());
         self.recognizer.reset();
-        let seq = segment.into_sequence()?;
+        let seq = match segment.into_sequence() {
+            Ok(seq) => seq,
+            // Not expected (every frame was checked on arrival), but never an error after the
+            // segmenter has moved on.
+            Err(e) => {
+                out.push(Output::SegmentNotLearned {
+                    n_frames,
+                    reason: e.to_string(),
+                });
+                return Ok(());
+            }
+        };
         if self.mode == Mode::Mimic {
             match self.model.classify(&seq) {
                 Ok(best) => out.push(Output::SegmentClassified { n_frames, best }),

@@ -60,7 +60,7 @@ impl Model {
     ///
     /// # Errors
     /// [`Error::NotAModel`], [`Error::UnknownVersion`], [`Error::BadHeader`],
-    /// [`Error::Truncated`], [`Error::Corrupt`] or [`Error::Malformed`], each naming `path`.
+    /// [`Error::TruncatedHeader`], [`Error::Truncated`], [`Error::Corrupt`] or [`Error::Malformed`], each naming `path`.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self> {
         let path_buf = || path.to_path_buf();
         let Some(nl) = bytes.iter().take(MAX_HEADER).position(|&b| b == b'\n') else {
@@ -70,10 +70,9 @@ impl Model {
                     .as_bytes()
                     .starts_with(&bytes[..bytes.len().min(MAGIC.len())])
             {
-                return Err(Error::BadHeader {
+                return Err(Error::TruncatedHeader {
                     path: path_buf(),
-                    header: excerpt(bytes),
-                    reason: "cut off before the end of the header line (truncated file)".into(),
+                    found: bytes.len() as u64,
                 });
             }
             return Err(Error::NotAModel {

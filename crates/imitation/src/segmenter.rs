@@ -342,7 +342,7 @@ impl TryFrom<SegmenterConfigBuilder> for SegmenterConfig {
 }
 
 /// A closed demonstration: the joint frames from `start_frame` to `end_frame` inclusive.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Segment {
     /// Index (in frames pushed to the segmenter) of the first frame.
     pub start_frame: u64,
@@ -358,6 +358,21 @@ pub struct Segment {
     pub ended_by: Trigger,
     dim: usize,
     frames: Vec<f64>,
+}
+
+impl std::fmt::Debug for Segment {
+    // The frames would drown the boundaries in test failures and logs.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Segment")
+            .field("start_frame", &self.start_frame)
+            .field("end_frame", &self.end_frame)
+            .field("start_ns", &self.start_ns)
+            .field("end_ns", &self.end_ns)
+            .field("started_by", &self.started_by)
+            .field("ended_by", &self.ended_by)
+            .field("frames", &format_args!("{} × {}", self.len(), self.dim))
+            .finish()
+    }
 }
 
 impl Segment {
@@ -418,7 +433,13 @@ pub enum SegmentEvent {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum State {
     Idle,
-    InSegment { start: u64, trigger: Trigger },
+    /// `moved`: the detector saw motion in it. A segment opened by a key during rest is not
+    /// closed by the detector before the teacher has moved.
+    InSegment {
+        start: u64,
+        trigger: Trigger,
+        moved: bool,
+    },
 }
 
 /// Frame-by-frame segmentation of the teacher's joint stream (§II-A). Plain data: no clock
@@ -533,6 +554,7 @@ impl Segmenter {
         self.state = State::InSegment {
             start: self.frames,
             trigger: Trigger::Manual,
+            moved: false,
         };
         self.still_run = 0;
         Some(SegmentEvent::Started {
@@ -559,7 +581,8 @@ impl Segmenter {
     /// Feeds one frame captured at `capture_ns`.
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`] or [`Error::NonFinite`]; the segmenter is unchanged.
+    /// [`Error::DimensionMismatch`], [`Error::NonFinite`] or [`Error::Absurd`] (beyond
+    /// ±[`hmm::MAX_ABS_VALUE`]); the segmenter is unchanged.
     pub fn push(&mut self, capture_ns: u64, frame: &[f64]) -> Result<Option<SegmentEvent>> {
         let d = self.config.dim;
         if frame.len() != d {
@@ -692,7 +715,21 @@ impl Segmenter {
                 }
                 None
             }
-            State::InSegment { .. } => {
+            State::InSegment {
+                start,
+                trigger,
+                moved,
+            } => {
+                if moving && !moved {
+                    self.state = State::InSegment {
+                        start,
+                        trigger,
+                        moved: true,
+                    };
+                }
+                if !(moved || moving) {
+                    return None;
+                }
                 if still {
                     if self.still_run == 0 {
                         self.first_still = idx;
@@ -708,9 +745,6 @@ impl Segmenter {
                 // W − 1 frames before it, where that window began. Keep `margin` rest frames.
                 let w = self.config.window as u64;
                 let stop = (self.first_still + 1).saturating_sub(w) + self.config.margin as u64;
-                let State::InSegment { start, .. } = self.state else {
-                    return None;
-                };
                 let stop = stop.clamp(start, idx);
                 let keep = (stop - start + 1) as usize;
                 self.armed = true;
@@ -737,6 +771,7 @@ impl Segmenter {
         self.state = State::InSegment {
             start,
             trigger: Trigger::Automatic,
+            moved: true,
         };
         self.still_run = 0;
         SegmentEvent::Started {
@@ -748,7 +783,7 @@ impl Segmenter {
 
     /// Closes the open segment keeping its first `keep` frames.
     fn finish(&mut self, keep: usize, ended_by: Trigger) -> SegmentEvent {
-        let State::InSegment { start, trigger } = self.state else {
+        let State::InSegment { start, trigger, .. } = self.state else {
             // Callers check; an idle segmenter has nothing to close.
             return SegmentEvent::Discarded {
                 start_frame: self.frames,
