@@ -2,7 +2,7 @@
 //! tolerance kernel, and the key the prior P(a | s, s_G) is conditioned on.
 
 use serde::{Deserialize, Serialize};
-use sparse_histogram::{CellKey, Discretizer, Kernel, Region};
+use sparse_histogram::{BlurredRegion, CellKey, Discretizer, Kernel, Region};
 
 use crate::{Error, Result};
 
@@ -20,10 +20,42 @@ pub enum GoalKey {
 /// (P(s_{t+1} ∈ goal) is then taken after blurring the forward histogram with it), and its
 /// [`GoalKey`] for the prior.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GoalRepr", into = "GoalRepr")]
 pub struct Goal {
     key: GoalKey,
     region: Region,
     tolerance: Option<Kernel>,
+    /// The region seen through `tolerance`, built once (derived, not serialised).
+    blurred: Option<BlurredRegion>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct GoalRepr {
+    key: GoalKey,
+    region: Region,
+    tolerance: Option<Kernel>,
+}
+
+impl From<Goal> for GoalRepr {
+    fn from(g: Goal) -> Self {
+        Self {
+            key: g.key,
+            region: g.region,
+            tolerance: g.tolerance,
+        }
+    }
+}
+
+impl TryFrom<GoalRepr> for Goal {
+    type Error = Error;
+
+    fn try_from(r: GoalRepr) -> Result<Self> {
+        let g = Goal::new(r.key, r.region);
+        match r.tolerance {
+            Some(k) => g.with_tolerance(k),
+            None => Ok(g),
+        }
+    }
 }
 
 impl Goal {
@@ -34,6 +66,7 @@ impl Goal {
             key,
             region,
             tolerance: None,
+            blurred: None,
         }
     }
 
@@ -64,6 +97,7 @@ impl Goal {
                 grid_dims: self.region.layout().dims(),
             });
         }
+        self.blurred = Some(BlurredRegion::new(&self.region, &kernel)?);
         self.tolerance = Some(kernel);
         Ok(self)
     }
@@ -84,5 +118,50 @@ impl Goal {
     #[must_use]
     pub fn tolerance(&self) -> Option<&Kernel> {
         self.tolerance.as_ref()
+    }
+
+    /// The region seen through the tolerance kernel, if there is one.
+    #[must_use]
+    pub fn blurred(&self) -> Option<&BlurredRegion> {
+        self.blurred.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn serde_round_trip_rebuilds_the_blurred_region() {
+        let g = Discretizer::builder()
+            .linear("X", 0.0, 0.01)
+            .linear("Z", 0.0, 0.01)
+            .build()
+            .unwrap();
+        let goal = Goal::captured(&g, &g, &[0.3, 0.35], &[None, Some(2)])
+            .unwrap()
+            .with_tolerance(Kernel::uniform_box(&[0, 1]).unwrap())
+            .unwrap();
+        assert_eq!(goal.key(), GoalKey::Cell(g.cell(&[0.3, 0.35]).unwrap()));
+        assert!(goal.blurred().is_some());
+        let json = serde_json::to_string(&goal).unwrap();
+        let back: Goal = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, goal);
+    }
+
+    #[test]
+    fn a_kernel_of_other_dimensions_is_refused() {
+        let g = Discretizer::builder()
+            .linear("Z", 0.0, 0.01)
+            .build()
+            .unwrap();
+        let goal = Goal::new(GoalKey::Id(1), Region::everything(g.layout()));
+        assert!(matches!(
+            goal.with_tolerance(Kernel::uniform_box(&[1, 1]).unwrap()),
+            Err(Error::GoalGridMismatch {
+                goal_dims: 2,
+                grid_dims: 1
+            })
+        ));
     }
 }

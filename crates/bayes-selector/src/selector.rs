@@ -7,7 +7,7 @@ use std::iter::Peekable;
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
-use sparse_histogram::{CellKey, Conditional, Discretizer, Kernel, Region};
+use sparse_histogram::{BlurredRegion, CellKey, Conditional, Discretizer, Region};
 
 use crate::config::{SelectorConfig, UnseenPolicy};
 use crate::forward_model::{ForwardModel, ForwardSource, pick};
@@ -371,8 +371,8 @@ impl BayesSelector {
                 .propose(s, goal, cfg.max_plan_steps, cfg.max_plan_nodes)?
         };
         let subgoal;
-        let (region, kernel): (&Region, Option<&Kernel>) = match target {
-            Target::Goal { .. } => (goal.region(), goal.tolerance()),
+        let (region, blurred): (&Region, Option<&BlurredRegion>) = match target {
+            Target::Goal { .. } => (goal.region(), goal.blurred()),
             Target::Subgoal { cell, .. } => {
                 subgoal = self.subgoal_region(cell)?;
                 (&subgoal, None)
@@ -396,8 +396,8 @@ impl BayesSelector {
             {
                 Some((src, e)) => {
                     let hist = e.histogram();
-                    let m = match kernel {
-                        Some(kern) => hist.mass_in_blurred(region, kern)?,
+                    let m = match blurred {
+                        Some(b) => hist.mass_in_blurred_region(b)?,
                         None => hist.mass_in(region)?,
                     };
                     let w = hist.total();
@@ -545,6 +545,7 @@ mod tests {
     use super::*;
     use crate::Collapse;
     use approx::assert_relative_eq;
+    use sparse_histogram::Kernel;
 
     /// 1-D "height" grid: 10 cm bins; the goal is Z in [0.3, 0.4).
     fn setup(config: SelectorConfig) -> (BayesSelector, Goal) {

@@ -88,6 +88,20 @@ fn bench(c: &mut Criterion) {
         "bench needs ~10k occupied cells, got {}",
         big.len()
     );
+    // The worst case of sorted-vector storage: a sample opening a new cell in a big histogram.
+    let fresh = g
+        .cell(&[0.5, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+        .expect("in grid");
+    c.bench_function(
+        "histogram/insert new cell + remove it (9-D, 10k cells)",
+        |b| {
+            let mut h = big.clone();
+            b.iter(|| {
+                h.add(black_box(fresh), 1.0).expect("unit weight");
+                h.remove(black_box(fresh), 1.0).expect("just added");
+            });
+        },
+    );
     c.bench_function("histogram/marginalise 10k-cell 9-D to X-Y (Eq. 4)", |b| {
         b.iter(|| black_box(big.marginalize(black_box(&[0, 1])).expect("valid dims")));
     });
@@ -120,15 +134,29 @@ fn report_budget(_: &mut Criterion) {
     let (h, keys) = filled(&g, 256, 1);
     let mut hm = h.clone();
     let mut i = 0;
-    budget("histogram insert", || {
+    budget("histogram insert (256 cells)", || {
         i = (i + 1) % keys.len();
         hm.add(black_box(keys[i]), 1.0).expect("unit weight");
     });
-    budget("histogram cell probability", || {
+    budget("histogram cell probability (256 cells)", || {
         i = (i + 1) % keys.len();
         black_box(h.prob(keys[i]).expect("non-empty"));
     });
+    let mut bounds = vec![None; 9];
+    bounds[2] = Some((0.2, 0.4));
+    let goal = g.region_within(&bounds).expect("valid goal");
+    budget("P(next in goal box) (256 cells)", || {
+        black_box(h.prob_in(&goal).expect("non-empty"));
+    });
     let (big, _) = filled(&g, 10_000, 2);
+    let fresh = g
+        .cell(&[0.5, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+        .expect("in grid");
+    let mut bm = big.clone();
+    budget("insert new cell + remove it (10k cells)", || {
+        bm.add(fresh, 1.0).expect("unit weight");
+        bm.remove(fresh, 1.0).expect("just added");
+    });
     budget("marginalise 10k-cell 9-D histogram to X-Y", || {
         black_box(big.marginalize(&[0, 1]).expect("valid dims"));
     });

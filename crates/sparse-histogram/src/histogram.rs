@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::discretizer::{CellKey, Layout, check_dim_list};
 use crate::kernel::Kernel;
-use crate::region::Region;
+use crate::region::{BlurredRegion, Region};
 use crate::{Error, Result};
 
 /// Relative tolerance under which a removal empties a cell: `(h + w) − w` need not be `h`
@@ -407,48 +407,44 @@ impl SparseHistogram {
 
     /// Weight on `region` after convolving with `kernel` (the goal's tolerance), without
     /// building the convolved histogram: Σ_c w(c) Σ_k K(k)·[c + k ∈ region]. Weight spread past
-    /// the key range is simply outside the region.
+    /// the key range is simply outside the region. When the same goal is evaluated against
+    /// many histograms, build its [`BlurredRegion`] once and use
+    /// [`mass_in_blurred_region`](Self::mass_in_blurred_region) (same result, bit for bit).
     ///
     /// # Errors
     /// [`Error::LayoutMismatch`] or [`Error::DimensionMismatch`].
     pub fn mass_in_blurred(&self, region: &Region, kernel: &Kernel) -> Result<f64> {
-        self.layout.check_same(region.layout())?;
-        self.layout.check_dims(kernel.dims())?;
-        if let Some(dims) = region.box_dims() {
-            // A box: Σ_k K(k)·mass(box − k), one fast scan per distinct shift of the
-            // constrained dimensions (a tolerance in θ does not move a Z-box at all). Taps are
-            // grouped in offset order, so the sum's order is fixed.
-            let mut groups: BTreeMap<Vec<i32>, f64> = BTreeMap::new();
-            for (off, kw) in kernel.taps() {
-                let proj = dims.iter().map(|&d| off[d]).collect();
-                *groups.entry(proj).or_insert(0.0) += kw;
-            }
-            let mut delta = vec![0i32; self.layout.dims()];
-            let mut mass = 0.0;
-            for (proj, kw) in groups {
-                for (&d, &o) in dims.iter().zip(&proj) {
-                    delta[d] = o;
+        self.mass_in_blurred_region(&BlurredRegion::new(region, kernel)?)
+    }
+
+    /// Weight on a precomputed [`BlurredRegion`]. Allocation-free.
+    ///
+    /// # Errors
+    /// [`Error::LayoutMismatch`].
+    pub fn mass_in_blurred_region(&self, blurred: &BlurredRegion) -> Result<f64> {
+        self.layout.check_same(blurred.layout())?;
+        match blurred {
+            BlurredRegion::Boxes { parts, .. } => Ok(parts
+                .iter()
+                .map(|(kw, r)| kw * r.mass(&self.keys, &self.weights))
+                .sum()),
+            BlurredRegion::Cells { region, kernel } => {
+                let mut mass = 0.0;
+                for (k, w) in self.iter() {
+                    let hit: f64 = kernel
+                        .taps()
+                        .filter(|(off, _)| {
+                            self.layout
+                                .offset(k.0, off)
+                                .is_some_and(|m| region.contains(CellKey(m)))
+                        })
+                        .map(|(_, kw)| kw)
+                        .sum();
+                    mass += w * hit;
                 }
-                if let Some(moved) = region.shifted_box(&delta) {
-                    mass += kw * moved?.mass(&self.keys, &self.weights);
-                }
+                Ok(mass)
             }
-            return Ok(mass);
         }
-        let mut mass = 0.0;
-        for (k, w) in self.iter() {
-            let hit: f64 = kernel
-                .taps()
-                .filter(|(off, _)| {
-                    self.layout
-                        .offset(k.0, off)
-                        .is_some_and(|m| region.contains(CellKey(m)))
-                })
-                .map(|(_, kw)| kw)
-                .sum();
-            mass += w * hit;
-        }
-        Ok(mass)
     }
 
     /// P(cell ∈ region) = mass_in(region) / W.

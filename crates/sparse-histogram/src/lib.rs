@@ -64,4 +64,4 @@ pub use discretizer::{CellKey, DimKind, DimSpec, Discretizer, DiscretizerBuilder
 pub use error::{Error, Result};
 pub use histogram::SparseHistogram;
 pub use kernel::{Kernel, MAX_TAPS};
-pub use region::Region;
+pub use region::{BlurredRegion, Region};

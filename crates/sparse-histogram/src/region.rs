@@ -1,10 +1,11 @@
 //! Sets of grid cells: goals are regions, not points (DESIGN.md "States are regions").
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
 use crate::discretizer::{CellKey, Layout};
+use crate::kernel::Kernel;
 use crate::{Error, Result};
 
 /// A set of cells on one grid: either a box of index intervals (any dimension may be left
@@ -175,34 +176,6 @@ impl Region {
         })
     }
 
-    /// For a box region: the constrained dimensions and the box moved so that `c` is in it
-    /// exactly when `c + delta` is in `self`. `None` for an explicit cell set.
-    pub(crate) fn shifted_box(&self, delta: &[i32]) -> Option<Result<Self>> {
-        let Kind::Box { bounds, .. } = &self.kind else {
-            return None;
-        };
-        let moved: Vec<Option<(i64, i64)>> = bounds
-            .iter()
-            .zip(delta)
-            .map(|(b, &d)| b.map(|(lo, hi)| (lo - i64::from(d), hi - i64::from(d))))
-            .collect();
-        Some(Self::cell_box(&self.layout, &moved))
-    }
-
-    /// The dimensions a box region constrains (`None` for an explicit cell set).
-    pub(crate) fn box_dims(&self) -> Option<Vec<usize>> {
-        match &self.kind {
-            Kind::Box { bounds, .. } => Some(
-                bounds
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(d, b)| b.map(|_| d))
-                    .collect(),
-            ),
-            Kind::Cells(_) => None,
-        }
-    }
-
     /// An explicit set of cells (e.g. the cells a goal was captured in).
     #[must_use]
     pub fn cells(layout: &Layout, cells: impl IntoIterator<Item = CellKey>) -> Self {
@@ -266,6 +239,77 @@ impl Region {
         match &self.kind {
             Kind::Cells(set) => Some(set),
             Kind::Box { .. } => None,
+        }
+    }
+}
+
+/// A region seen through a tolerance kernel: membership weight Σ_k K(k)·[c + k ∈ region]
+/// for every cell c. Built once per goal and evaluated against many histograms
+/// ([`SparseHistogram::mass_in_blurred_region`](crate::SparseHistogram::mass_in_blurred_region)).
+///
+/// For a box it is Σ_k K(k)·[c ∈ box − k]: a weighted list of shifted boxes, one per distinct
+/// shift of the constrained dimensions (a tolerance in θ does not move a Z-box at all), so
+/// evaluating it is a few fast scans. An explicit cell set keeps the kernel and tests every
+/// tap of every cell.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BlurredRegion {
+    /// Weighted shifted boxes, in tap-offset order (so sums are deterministic).
+    Boxes {
+        /// The grid.
+        layout: Layout,
+        /// (weight, shifted box) pairs; weights sum to 1.
+        parts: Vec<(f64, Region)>,
+    },
+    /// An explicit set with its kernel.
+    Cells {
+        /// The cells.
+        region: Region,
+        /// The tolerance.
+        kernel: Kernel,
+    },
+}
+
+impl BlurredRegion {
+    /// `region` blurred by `kernel`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] if the kernel has other dimensions than the grid.
+    pub fn new(region: &Region, kernel: &Kernel) -> Result<Self> {
+        region.layout.check_dims(kernel.dims())?;
+        let Kind::Box { bounds, .. } = &region.kind else {
+            return Ok(Self::Cells {
+                region: region.clone(),
+                kernel: kernel.clone(),
+            });
+        };
+        let dims: Vec<usize> = (0..bounds.len()).filter(|&d| bounds[d].is_some()).collect();
+        let mut groups: BTreeMap<Vec<i32>, f64> = BTreeMap::new();
+        for (off, kw) in kernel.taps() {
+            let proj = dims.iter().map(|&d| off[d]).collect();
+            *groups.entry(proj).or_insert(0.0) += kw;
+        }
+        let mut parts = Vec::with_capacity(groups.len());
+        for (proj, kw) in groups {
+            // c + k ∈ box  ⇔  c ∈ box − k (cells whose c + k is not representable are not in
+            // the clipped, shifted box either).
+            let mut moved = bounds.clone();
+            for (&d, &o) in dims.iter().zip(&proj) {
+                moved[d] = bounds[d].map(|(lo, hi)| (lo - i64::from(o), hi - i64::from(o)));
+            }
+            parts.push((kw, Region::cell_box(&region.layout, &moved)?));
+        }
+        Ok(Self::Boxes {
+            layout: region.layout.clone(),
+            parts,
+        })
+    }
+
+    /// The grid.
+    #[must_use]
+    pub fn layout(&self) -> &Layout {
+        match self {
+            Self::Boxes { layout, .. } => layout,
+            Self::Cells { region, .. } => &region.layout,
         }
     }
 }
