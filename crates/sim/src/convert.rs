@@ -34,11 +34,6 @@ pub(crate) fn vec_to_parry(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)
 }
 
-/// glam f32 vector → nalgebra vector.
-pub(crate) fn vec_from_parry(v: Vector) -> Vector3<f64> {
-    Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -49,7 +44,7 @@ mod tests {
         let iso = Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.4, 0.5, -0.6));
         let back = pose_from_parry(&pose_to_parry(&iso));
         assert_relative_eq!(back, iso, epsilon = 1e-6);
-        let v = Vector3::new(1.0, 2.0, 3.0);
-        assert_relative_eq!(vec_from_parry(vec_to_parry(&v)), v);
+        let v = vec_to_parry(&Vector3::new(1.0, 2.0, 3.0));
+        assert_eq!((v.x, v.y, v.z), (1.0, 2.0, 3.0));
     }
 }

@@ -110,16 +110,19 @@ mod tests {
         ))
         .unwrap();
         let rest = [0.0, 1.57, 0.17, 0.0, -0.44, 1.57, -0.17, 0.0, -0.44];
+        // A target made by FK from a pose within limits is reachable by construction.
+        let pose = [0.0, 1.57, 0.17, 0.0, -0.44, 0.5, -0.3, -0.8, -0.9];
+        let target = m.forward_kinematics(&pose)[LinkId::RHand.index()] * Point3::origin();
         let goal = Goal {
             link: LinkId::RHand,
             local: Point3::origin(),
-            target: Point3::new(0.12, -0.06, 0.0),
+            target,
         };
         let mut free = [false; N_DOF];
         for i in crate::dof::RIGHT_ARM {
             free[i] = true;
         }
-        let (q, err) = solve(&m, &rest, &rest, &[goal], &free, 1e-4).unwrap();
+        let (q, err) = solve(&m, &rest, &rest, &[goal], &free, 1e-6).unwrap();
         assert!(err < 1e-3, "{err}");
         assert!(m.limits().contains(&q));
         assert_eq!(&q[..5], &rest[..5], "left arm and waist untouched");

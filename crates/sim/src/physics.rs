@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use rapier3d::prelude::*;
 
 use crate::convert::{pose_from_parry, pose_to_parry, vec_to_parry};
-use crate::dof::{JointAngles, JointLimits, N_DOF};
+use crate::dof::{JointAngles, N_DOF};
 use crate::error::{Error, Result};
 use crate::model::{LinkId, RobotModel};
 use crate::scene::{BoxSpec, PhysicsSpec, StationSpec};
@@ -39,7 +39,6 @@ pub(crate) struct Articulation {
     pub(crate) colliders: Vec<(LinkId, ColliderHandle)>,
     /// Per DOF: the multibody joint and the sign (simulator angle = sign × DOF angle).
     dofs: Vec<(MultibodyJointHandle, f64)>,
-    pub(crate) limits: JointLimits,
     pub(crate) max_speed: JointAngles,
     stiffness: f32,
     damping: f32,
@@ -162,7 +161,6 @@ impl Articulation {
             bodies,
             colliders,
             dofs,
-            limits,
             max_speed,
             stiffness: spec.motor.stiffness as f32,
             damping: spec.motor.damping as f32,
@@ -438,12 +436,6 @@ impl Station {
         }
         self.prev_target = self.target;
         self.frame += 1;
-    }
-
-    /// Reset the body to `q` at rest and the box to its start.
-    pub(crate) fn reset(&mut self, q: &JointAngles) {
-        self.reset_body(q);
-        self.boxb.reset(&mut self.world);
     }
 
     /// Bring colliders, broad and narrow phase up to date with moved bodies without letting

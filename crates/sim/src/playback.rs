@@ -412,3 +412,182 @@ pub fn bin_means(
     }
     Ok((means, durations))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotModel;
+    use crate::scene::Scene;
+    use approx::assert_relative_eq;
+
+    const DT: f64 = 1.0 / 120.0;
+
+    fn model() -> RobotModel {
+        RobotModel::from_urdf_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/hoap2.urdf"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn interpolates_linearly_between_waypoints() {
+        let start = [0.0; N_DOF];
+        let a = [0.1; N_DOF];
+        let b = [0.3; N_DOF];
+        let p = ActionPlayer::new(
+            &start,
+            &[a, b],
+            &[0.1, 0.05],
+            DT,
+            &PlaybackConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(p.motion_frames(), 12 + 6);
+        assert_eq!(p.total_frames(), 18 + 120);
+        assert_relative_eq!(p.target_at(5)[0], 0.1 * 6.0 / 12.0, epsilon = 1e-12);
+        assert_relative_eq!(p.target_at(11)[3], 0.1, epsilon = 1e-12);
+        assert_relative_eq!(p.target_at(14)[8], 0.1 + 0.2 * 3.0 / 6.0, epsilon = 1e-12);
+        assert_eq!(p.target_at(17), b);
+        assert_eq!(p.target_at(500), b);
+    }
+
+    #[test]
+    fn bad_actions_are_errors() {
+        let c = PlaybackConfig::default();
+        let s = [0.0; N_DOF];
+        assert!(ActionPlayer::new(&s, &[], &[], DT, &c).is_err());
+        assert!(ActionPlayer::new(&s, &[s], &[1.0, 1.0], DT, &c).is_err());
+        assert!(ActionPlayer::new(&s, &[s], &[-1.0], DT, &c).is_err());
+        assert!(ActionPlayer::new(&s, &[s], &[f64::NAN], DT, &c).is_err());
+        assert!(ActionPlayer::new(&s, &[s], &[1e4], DT, &c).is_err());
+        assert!(ActionPlayer::new(&s, &[s], &[1.0], 0.0, &c).is_err());
+        let mut w = s;
+        w[2] = f64::INFINITY;
+        assert!(matches!(
+            ActionPlayer::new(&s, &[w], &[1.0], DT, &c),
+            Err(Error::NonFiniteTarget { dof: 2, .. })
+        ));
+        assert!(PlaybackConfig::builder().settle(-1.0).build().is_err());
+    }
+
+    /// Hands folded into each other halfway through: the player withholds the target,
+    /// keeps the last safe pose to the end and reports the collision (§II-B).
+    #[test]
+    fn colliding_target_is_held_and_the_action_fails() {
+        let m = model();
+        let guard = CollisionGuard::new(&m);
+        let rest = [
+            0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363,
+        ];
+        let crossed = [0.0, 0.0, 0.0, 1.5708, -1.45, 0.0, 0.0, -1.5708, -1.45];
+        assert!(!guard.is_free(&crossed));
+        let config = PlaybackConfig::builder().settle(0.1).build().unwrap();
+        let mut p = ActionPlayer::new(&rest, &[crossed, rest], &[1.0, 1.0], DT, &config).unwrap();
+        let mut sent = Vec::new();
+        while let Some(c) = p.next_command(&guard).unwrap() {
+            assert!(
+                guard.is_free(&c.target),
+                "a colliding pose was sent at frame {}",
+                c.frame
+            );
+            sent.push(c);
+        }
+        assert!(p.failed_by_collision());
+        let (f, a, b) = p.first_collision().unwrap();
+        assert!(f > 0 && f < 120, "{f}");
+        assert!(a < b);
+        let held = sent[f].target;
+        assert_eq!(held, sent[f - 1].target, "holds the previous pose");
+        assert!(
+            sent[f..].iter().all(|c| c.target == held),
+            "aborted: nothing more replayed"
+        );
+        assert_eq!(p.blocked_frames(), sent.len() - f);
+    }
+
+    #[test]
+    fn skip_policy_resumes_when_targets_are_free_again() {
+        let m = model();
+        let guard = CollisionGuard::new(&m);
+        let rest = [
+            0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363,
+        ];
+        let crossed = [0.0, 0.0, 0.0, 1.5708, -1.45, 0.0, 0.0, -1.5708, -1.45];
+        let config = PlaybackConfig::builder()
+            .settle(0.0)
+            .policy(CollisionPolicy::Skip)
+            .build()
+            .unwrap();
+        let mut p = ActionPlayer::new(&rest, &[crossed, rest], &[1.0, 1.0], DT, &config).unwrap();
+        let mut last = None;
+        while let Some(c) = p.next_command(&guard).unwrap() {
+            last = Some(c);
+        }
+        assert!(p.failed_by_collision());
+        assert!(p.blocked_frames() < p.total_frames());
+        let last = last.unwrap().target;
+        for i in 0..N_DOF {
+            assert_relative_eq!(last[i], rest[i], epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn out_of_limit_waypoints_are_clamped_before_sending() {
+        let m = model();
+        let guard = CollisionGuard::new(&m);
+        let rest = [
+            0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363,
+        ];
+        let mut w = rest;
+        w[4] = 1.0; // beyond the elbow's +0.01745
+        let mut p = ActionPlayer::new(&rest, &[w], &[0.5], DT, &PlaybackConfig::default()).unwrap();
+        while let Some(c) = p.next_command(&guard).unwrap() {
+            assert!(m.limits().contains(&c.target));
+        }
+        assert!(p.clamped_frames() > 0);
+    }
+
+    #[test]
+    fn play_action_moves_the_robot_and_reports_the_object() {
+        let scene = Scene::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/scenes/lab.json"
+        ))
+        .unwrap();
+        let m = model();
+        let guard = CollisionGuard::new(&m);
+        let mut world = World::new(&scene, &m).unwrap();
+        let rest = world.rest_pose();
+        let mut up = rest;
+        up[5] = 0.6; // right arm forward, above the table
+        let origin = world.robot_origin();
+        let r = play_action(
+            &mut world,
+            &guard,
+            &[up, rest],
+            &[0.6, 0.6],
+            &origin,
+            &PlaybackConfig::builder().settle(0.2).build().unwrap(),
+        )
+        .unwrap();
+        assert!(!r.failed_by_collision);
+        assert_eq!(r.frames, 72 + 72 + 24);
+        assert!(r.max_tracking_error < 0.05, "{}", r.max_tracking_error);
+        assert_relative_eq!(r.start_object[0], 0.175, epsilon = 1e-3);
+        let q = world.joint_angles();
+        assert!((q[5] - rest[5]).abs() < 0.01);
+    }
+
+    #[test]
+    fn bin_means_summarise_a_trajectory() {
+        let traj: Vec<JointAngles> = (0..100).map(|k| [f64::from(k); N_DOF]).collect();
+        let (m, d) = bin_means(&traj, 10, DT).unwrap();
+        assert_eq!(m.len(), 10);
+        assert_relative_eq!(m[0][0], 4.5);
+        assert_relative_eq!(m[9][3], 94.5);
+        assert_relative_eq!(d.iter().sum::<f64>(), 100.0 * DT, epsilon = 1e-12);
+        assert!(bin_means(&traj, 0, DT).is_err());
+        assert!(bin_means(&traj, 101, DT).is_err());
+    }
+}

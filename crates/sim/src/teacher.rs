@@ -98,7 +98,7 @@ impl ActionKind {
 pub const VARIANTS: u8 = 3;
 
 /// A scripted action and its variant: 0 = the plain action; 1 = farther (longer push,
-/// higher lift); 2 = a different path (push with the hand lower; lift then draw the box
+/// higher lift); 2 = a different path (push with the hand higher; lift then draw the box
 /// towards the chest (two hands) or carry it to the right (one hand)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct Action {
@@ -397,8 +397,26 @@ impl Teacher {
     pub fn new(scene: &Scene, robot: &RobotModel) -> Result<Self> {
         let spec = &scene.teacher;
         let model = robot.scaled(spec.scale, spec.mass_scale)?;
+        let (station, claws) = Self::build_world(scene, &model)?;
+        let mut t = Teacher {
+            station,
+            model,
+            scene: scene.clone(),
+            claws,
+            yaw: [0.0; 2],
+            grip: [0.0; 2],
+        };
+        t.place_claws();
+        Ok(t)
+    }
+
+    /// A fresh physics world: body at rest, claws open, box at its start. Rebuilding (rather
+    /// than moving bodies back) clears every solver cache, so a demonstration depends on
+    /// its seed only, not on what was demonstrated before.
+    fn build_world(scene: &Scene, model: &RobotModel) -> Result<(Station, [Claw; 2])> {
+        let spec = &scene.teacher;
         let mut station =
-            Station::build(&scene.physics, &scene.box_spec, &spec.station, &model, true)?;
+            Station::build(&scene.physics, &scene.box_spec, &spec.station, model, true)?;
         let forearms = [LinkId::LForearm, LinkId::RForearm];
         let hands = [LinkId::LHand, LinkId::RHand];
         let zero = model.forward_kinematics(&[0.0; N_DOF]);
@@ -425,17 +443,7 @@ impl Teacher {
                 spec.station.gravity_compensation,
             ));
         }
-        let claws = [claws[0], claws[1]];
-        let mut t = Teacher {
-            station,
-            model,
-            scene: scene.clone(),
-            claws,
-            yaw: [0.0; 2],
-            grip: [0.0; 2],
-        };
-        t.reset();
-        Ok(t)
+        Ok((station, [claws[0], claws[1]]))
     }
 
     /// The teacher's (scaled) model.
@@ -491,22 +499,22 @@ impl Teacher {
         self.station.state_bytes(&extra)
     }
 
-    /// Poses (teacher base frame) of the two claws' palms and thumbs (debugging aid).
-    #[cfg(test)]
-    pub(crate) fn claw_poses(&self) -> Vec<Isometry3<f64>> {
-        let inv = self.station.base.inverse();
-        self.claws
-            .iter()
-            .flat_map(|c| [c.palm, c.thumb])
-            .filter_map(|h| self.station.world.bodies.get(h))
-            .map(|rb| inv * pose_from_parry(rb.position()))
-            .collect()
+    /// Teacher at rest, claws open and level, box at its start: a fresh world (see
+    /// [`Teacher::demonstrate`]; every demonstration starts from here).
+    ///
+    /// # Errors
+    /// [`Error::Physics`] if rapier refuses a joint (it accepted them when the teacher was
+    /// built, so this is not expected).
+    pub fn reset(&mut self) -> Result<()> {
+        let (station, claws) = Self::build_world(&self.scene, &self.model)?;
+        self.station = station;
+        self.claws = claws;
+        self.place_claws();
+        Ok(())
     }
 
-    /// Teacher at rest, claws open and level, box at its start.
-    pub fn reset(&mut self) {
-        let rest = self.scene.teacher.station.rest_pose;
-        self.station.reset(&rest);
+    /// Claws at the wrists, level and open.
+    fn place_claws(&mut self) {
         self.yaw = [0.0; 2];
         self.grip = [0.0; 2];
         let base_rot = self.station.base.rotation;
@@ -639,13 +647,6 @@ impl Teacher {
                 }
                 let (q, err) = solve(&self.model, &start, &reference, &goals, &free, 2e-4)?;
                 max_ik_error = max_ik_error.max(err);
-                if std::env::var("IKDBG").is_ok() {
-                    eprintln!(
-                        "key err {err:.4} targets {:?} q {:?}",
-                        key.targets,
-                        q.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>()
-                    );
-                }
                 q
             };
             let (q, _) = self.model.limits().clamp(&q)?;
@@ -668,10 +669,10 @@ impl Teacher {
             }
         }
 
-        self.reset();
+        self.reset()?;
         let mut frames = Vec::new();
         let mut seq = 0u64;
-        let mut record = |t: &Teacher, frames: &mut Vec<MocapFrame>, seq: &mut u64| {
+        let record = |t: &Teacher, frames: &mut Vec<MocapFrame>, seq: &mut u64| {
             let time = start_time + *seq as f64 * dt;
             frames.push(MocapFrame {
                 seq: *seq,
@@ -718,21 +719,6 @@ impl Teacher {
                     |x: [f64; 2], y: [f64; 2]| [x[0] + a * (y[0] - x[0]), x[1] + a * (y[1] - x[1])];
                 self.step(&q, lerp2(yaw0, yaw1), lerp2(grip0, grip1));
                 record(self, &mut frames, &mut seq);
-                #[cfg(test)]
-                if std::env::var("CLAWDBG").is_ok() && seq % 30 == 0 {
-                    let c = self.claw_poses();
-                    let b = self.station.base.inverse() * self.box_pose();
-                    let fk = self.model.forward_kinematics(&self.joint_angles());
-                    eprintln!(
-                        "seq {seq} Rclaw {:.3?} Rwrist {:.3?} box {:.3?} qerr {:.3}",
-                        c[2].translation.vector.as_slice(),
-                        fk[LinkId::RHand.index()].translation.vector.as_slice(),
-                        b.translation.vector.as_slice(),
-                        (0..9)
-                            .map(|j| (self.joint_angles()[j] - q[j]).abs())
-                            .fold(0.0, f64::max)
-                    );
-                }
             }
             q0 = q1;
             yaw0 = yaw1;
@@ -766,7 +752,7 @@ impl Teacher {
         // Wrist height that centres the pads on the box's mid-height.
         let mid_z = b.z + 0.5 * t + 0.5 * h;
         let far = if v == 1 { 1.3 } else { 1.0 };
-        let low = if v == 2 { -0.02 } else { 0.0 };
+        let low = if v == 2 { 0.015 } else { 0.0 };
         let key = |targets, posture, yaw, grip, duration| Key {
             targets,
             posture,
@@ -796,9 +782,13 @@ impl Teacher {
                         [0.0; 2],
                         1.0,
                     ),
+                    // Wide of the box, pads 5 cm above the table, then in to squeeze.
                     key(
-                        [None, None],
-                        both(0.45, 0.5, 1.5, -0.4),
+                        [
+                            Some(Point3::new(wx, b.y + wy + 0.15, mid_z + 0.03)),
+                            Some(Point3::new(wx, b.y - wy - 0.15, mid_z + 0.03)),
+                        ],
+                        both(0.42, 0.5, 1.5, -0.4),
                         [0.0; 2],
                         [0.0; 2],
                         0.8,
@@ -847,6 +837,14 @@ impl Teacher {
                         [0.0; 2],
                         [0.0; 2],
                         0.8,
+                    ),
+                    // Up in front of the chest, clear of the table edge.
+                    key(
+                        [None, None],
+                        post(0.9, 0.5, 0.0, -1.9),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.6,
                     ),
                     key(
                         r(Point3::new(wx - 0.15, wy - 0.15, above + 0.05)),
@@ -923,6 +921,14 @@ impl Teacher {
                         [0.0; 2],
                         0.8,
                     ),
+                    // Up in front of the chest, clear of the table edge.
+                    key(
+                        [None, None],
+                        post(0.9, 0.5, 0.0, -1.9),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.6,
+                    ),
                     key(
                         at(wy0 + s * 0.15, z + 0.12),
                         post(0.6, 0.4, 1.3, -0.5),
@@ -971,6 +977,14 @@ impl Teacher {
                         [0.0; 2],
                         [0.0; 2],
                         0.8,
+                    ),
+                    // Up in front of the chest, clear of the table edge.
+                    key(
+                        [None, None],
+                        post(0.9, 0.5, 0.0, -1.9),
+                        [0.0; 2],
+                        [0.0; 2],
+                        0.6,
                     ),
                     key(
                         r(wx0 - 0.15, z + 0.15),

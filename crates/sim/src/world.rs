@@ -202,10 +202,15 @@ impl World {
         self.station.boxb.reset(&mut self.station.world);
     }
 
-    /// Put the robot at its rest pose and the box at its start.
-    pub fn reset(&mut self) {
-        let rest = self.scene.robot.rest_pose;
-        self.station.reset(&rest);
+    /// Start over: robot at its rest pose, box at its start, time 0 — a freshly built
+    /// world, so that what happens next does not depend on what happened before (solver
+    /// caches included). Between attempts in the paper's sense use [`World::reset_box`].
+    ///
+    /// # Errors
+    /// [`Error::Physics`] if rapier refuses a joint (not expected: it accepted them once).
+    pub fn reset(&mut self) -> Result<()> {
+        *self = World::new(&self.scene, &self.model)?;
+        Ok(())
     }
 
     /// Move the robot to `q` at rest instantly (clamped to the limits), set-point = `q`.
