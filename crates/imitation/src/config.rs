@@ -51,13 +51,14 @@ impl Default for GoalTolerance {
 }
 
 impl GoalTolerance {
-    /// Every dimension free except those given.
+    /// Every dimension free (add constraints with [`GoalTolerance::with`]).
     #[must_use]
     pub fn any() -> Self {
         Self([None; OBJECT_DIM])
     }
 
-    /// The same with dimension `dim` constrained to ± `half_width`.
+    /// The same with dimension `dim` (0..9, in [`OBJECT_DIM`] order; others are ignored)
+    /// constrained to ± `half_width`. Ranges are checked by [`ConfigBuilder::build`].
     #[must_use]
     pub fn with(mut self, dim: usize, half_width: f64) -> Self {
         if let Some(slot) = self.0.get_mut(dim) {
