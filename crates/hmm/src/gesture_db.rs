@@ -190,10 +190,56 @@ pub struct Assignment {
 /// new action trained on it, otherwise assign it to the best model and retrain that model on
 /// all of its sequences.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GestureDbData")]
 pub struct GestureDatabase {
     config: GestureDbConfig,
     actions: Vec<Action>,
     next_id: ActionId,
+}
+
+/// Serialised form, validated on load ([`GestureDatabase`] itself serialises directly).
+#[derive(Deserialize)]
+struct GestureDbData {
+    config: GestureDbConfig,
+    actions: Vec<Action>,
+    next_id: ActionId,
+}
+
+impl TryFrom<GestureDbData> for GestureDatabase {
+    type Error = HmmError;
+    /// A database read from disk is checked as if it had been built here: valid settings,
+    /// unique ids below `next_id`, one observation dimension, and sequences that match it.
+    fn try_from(d: GestureDbData) -> Result<Self> {
+        d.config.validate()?;
+        let invalid = |reason: String| Err(HmmError::InvalidModel { reason });
+        let mut seen = std::collections::BTreeSet::new();
+        let dim = d.actions.first().map(|a| a.hmm.dim());
+        for a in &d.actions {
+            if !seen.insert(a.id) {
+                return invalid(format!("action id {} appears twice", a.id));
+            }
+            if a.id >= d.next_id {
+                return invalid(format!(
+                    "action id {} is not below next_id {}",
+                    a.id, d.next_id
+                ));
+            }
+            if Some(a.hmm.dim()) != dim || a.sequences.iter().any(|s| Some(s.dim()) != dim) {
+                return invalid(format!(
+                    "action {} has a different observation dimension",
+                    a.id
+                ));
+            }
+            if a.sequences.is_empty() || a.assigned < a.sequences.len() {
+                return invalid(format!("action {} has inconsistent sequence counts", a.id));
+            }
+        }
+        Ok(GestureDatabase {
+            config: d.config,
+            actions: d.actions,
+            next_id: d.next_id,
+        })
+    }
 }
 
 impl GestureDatabase {

@@ -224,7 +224,19 @@ fn bad_input_gives_typed_errors() {
             .build()
             .is_err()
     );
-    // A database file edited to hold a non-SPD covariance is refused on load.
+    // Edited files are refused on load: a duplicated id, a bad ε, a non-SPD covariance.
+    let good = serde_json::to_string(&db).unwrap();
+    assert!(
+        serde_json::from_str::<GestureDatabase>(&good.replace("\"next_id\":1", "\"next_id\":0"))
+            .is_err()
+    );
+    assert!(
+        serde_json::from_str::<GestureDatabase>(
+            &good.replace("\"epsilon\":0.0", "\"epsilon\":null")
+        )
+        .is_err()
+    );
+    assert!(serde_json::from_str::<GestureDatabase>(&good).is_ok());
     let json = serde_json::to_string(&db)
         .unwrap()
         .replacen("\"covars\":[[", "\"covars\":[[-", 1);
