@@ -460,7 +460,7 @@ impl BayesSelector {
         let max = scores[best].score;
         let mut z = 0.0;
         for sc in &mut scores {
-            // One exp per action (it is the costliest step of a selection after the sums).
+            // One exp per action, kept for the normaliser below.
             sc.posterior = (sc.score - max).exp();
             z += sc.posterior;
         }

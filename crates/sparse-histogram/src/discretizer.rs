@@ -5,9 +5,10 @@
 //! dimension 0 in the most significant bits, so keys are `Copy`, hash and compare in one
 //! instruction pair, never allocate, and sort lexicographically by cell index. A bounded
 //! dimension (angular, or linear with a range) gets exactly the bits its bin count needs; an
-//! unbounded linear one gets an explicit or an even share of the rest. 9-D object states with
-//! no ranges get 14 bits (±8192 bins) per dimension; measured against a `Box<[i32]>` key this
-//! keeps insertion and lookup allocation-free, which is what the hot path needs.
+//! unbounded linear one gets an explicit or an even share of the rest: the 9-D object state
+//! with three 36-bin angles gives each of its six linear dimensions 18 bits (±131072 bins,
+//! ±1.3 km at 1 cm). Unlike a `Box<[i32]>` key, inserting into or querying a histogram never
+//! allocates for the key, and a goal test is a mask and a compare on the packed bits.
 
 use std::f64::consts::PI;
 use std::sync::Arc;

@@ -19,9 +19,10 @@ const REMOVE_TOLERANCE: f64 = 1e-9;
 /// running total makes every probability query one binary search.
 ///
 /// Storage is two sorted vectors (keys, weights) rather than a tree: forward-model histograms
-/// are small and read every frame (summing over a goal walks contiguous keys, about 3× faster
-/// than walking a `BTreeMap` of the same cells, measured), while a sample lands in an existing
-/// cell in O(log n) and a *new* cell costs one O(n) shift — microseconds even at 10k cells.
+/// are small and read at every selection (profiling one 32-action selection put ~90 % of it in
+/// summing histograms over the goal, which is now a walk over contiguous keys), while a sample
+/// lands in an existing cell in O(log n) and a *new* cell costs one O(n) shift (a few µs at
+/// 10k cells, see the `histogram` bench).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "HistogramRepr", into = "HistogramRepr")]
 pub struct SparseHistogram {
