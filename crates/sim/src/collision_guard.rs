@@ -321,6 +321,8 @@ fn overlap(a: &Posed, ca: &Cuboid, b: &Posed, cb: &Cuboid) -> bool {
 
 #[cfg(test)]
 mod tests {
+    // 1.5708 below is the DESIGN table's rounded value (limits, hanging arms), not π/2.
+    #![allow(clippy::approx_constant)]
     use super::*;
     use crate::model::LinkId::*;
 
@@ -411,7 +413,7 @@ mod tests {
             hits.contains(&(LHand, RHand)) || hits.contains(&(LForearm, RForearm)),
             "{hits:?}"
         );
-        assert_eq!(g.first_collision(&q).unwrap().is_some(), true);
+        assert!(g.first_collision(&q).unwrap().is_some());
     }
 
     #[test]

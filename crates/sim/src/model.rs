@@ -773,6 +773,8 @@ fn axis_frame(axis: Option<Unit<Vector3<f64>>>) -> UnitQuaternion<f64> {
 
 #[cfg(test)]
 mod tests {
+    // 1.5708 below is the DESIGN table's rounded value (limits, hanging arms), not π/2.
+    #![allow(clippy::approx_constant)]
     use super::*;
     use approx::assert_relative_eq;
 
@@ -788,12 +790,14 @@ mod tests {
         RobotModel::from_urdf_str(&urdf_text(), "hoap2.urdf").unwrap()
     }
 
-    /// The DESIGN.md table, row by row: (joint, parent, child, anchor, axis, lower, upper,
-    /// child mass).
+    /// One DESIGN.md row: joint, anchor, axis, lower, upper, child, child mass.
+    type Row = (&'static str, [f64; 3], [f64; 3], f64, f64, LinkId, f64);
+
+    /// The DESIGN.md table, row by row.
     #[test]
     fn urdf_matches_the_design_table() {
         let m = model();
-        let table: [(&str, [f64; 3], [f64; 3], f64, f64, LinkId, f64); 9] = [
+        let table: [Row; 9] = [
             (
                 "waist_pitch",
                 [0.0, 0.0, 0.0],

@@ -52,7 +52,7 @@ impl Origin {
             .iter()
             .chain(pose.rotation.coords.iter())
             .all(|v| v.is_finite());
-        if !finite || !(scale.is_finite() && scale > 0.0) {
+        if !(finite && scale.is_finite() && scale > 0.0) {
             return Err(Error::Config {
                 field: "origin",
                 reason: format!("pose must be finite and scale positive, got scale {scale}"),

@@ -174,10 +174,10 @@ impl Articulation {
         let current = self.joint_angles(world);
         let mut slots = Vec::with_capacity(N_DOF);
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
-            if let Some((mb, link)) = world.multibody_joints.get(h) {
-                if let Some(l) = mb.link(link) {
-                    slots.push((l.assembly_id(), (sign * (q[d] - current[d])) as f32));
-                }
+            if let Some((mb, link)) = world.multibody_joints.get(h)
+                && let Some(l) = mb.link(link)
+            {
+                slots.push((l.assembly_id(), (sign * (q[d] - current[d])) as f32));
             }
         }
         let Some((mb, _)) = world.multibody_joints.get_mut(self.dofs[0].0) else {
@@ -205,10 +205,10 @@ impl Articulation {
     pub(crate) fn joint_angles(&self, world: &PhysicsWorld) -> JointAngles {
         let mut q = [0.0; N_DOF];
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
-            if let Some((mb, link)) = world.multibody_joints.get(h) {
-                if let Some(l) = mb.link(link) {
-                    q[d] = sign * f64::from(l.joint().coords()[3]);
-                }
+            if let Some((mb, link)) = world.multibody_joints.get(h)
+                && let Some(l) = mb.link(link)
+            {
+                q[d] = sign * f64::from(l.joint().coords()[3]);
             }
         }
         q
@@ -218,12 +218,11 @@ impl Articulation {
     pub(crate) fn joint_velocities(&self, world: &PhysicsWorld) -> JointAngles {
         let mut v = [0.0; N_DOF];
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
-            if let Some((mb, link)) = world.multibody_joints.get(h) {
-                if let Some(l) = mb.link(link) {
-                    if let Some(&w) = mb.joint_velocity(l).iter().next() {
-                        v[d] = sign * f64::from(w);
-                    }
-                }
+            if let Some((mb, link)) = world.multibody_joints.get(h)
+                && let Some(l) = mb.link(link)
+                && let Some(&w) = mb.joint_velocity(l).iter().next()
+            {
+                v[d] = sign * f64::from(w);
             }
         }
         v
@@ -232,16 +231,16 @@ impl Articulation {
     /// Set every motor's set-point.
     pub(crate) fn set_targets(&self, world: &mut PhysicsWorld, q: &JointAngles, qd: &JointAngles) {
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
-            if let Some((mb, link)) = world.multibody_joints.get_mut(h) {
-                if let Some(l) = mb.link_mut(link) {
-                    l.joint.data.set_motor(
-                        JointAxis::AngX,
-                        (sign * q[d]) as f32,
-                        (sign * qd[d]) as f32,
-                        self.stiffness,
-                        self.damping,
-                    );
-                }
+            if let Some((mb, link)) = world.multibody_joints.get_mut(h)
+                && let Some(l) = mb.link_mut(link)
+            {
+                l.joint.data.set_motor(
+                    JointAxis::AngX,
+                    (sign * q[d]) as f32,
+                    (sign * qd[d]) as f32,
+                    self.stiffness,
+                    self.damping,
+                );
             }
         }
     }
@@ -425,10 +424,9 @@ impl Station {
         let n = f64::from(self.substeps);
         for s in 0..self.substeps {
             let a = f64::from(s + 1) / n;
-            let mut q = [0.0; N_DOF];
-            for i in 0..N_DOF {
-                q[i] = self.prev_target[i] + a * (self.target[i] - self.prev_target[i]);
-            }
+            let q: JointAngles = std::array::from_fn(|i| {
+                self.prev_target[i] + a * (self.target[i] - self.prev_target[i])
+            });
             self.body
                 .set_targets(&mut self.world, &q, &self.target_rate);
             before_substep(&mut self.world);

@@ -415,6 +415,8 @@ pub fn bin_means(
 
 #[cfg(test)]
 mod tests {
+    // 1.5708 below is the DESIGN table's rounded value (limits, hanging arms), not π/2.
+    #![allow(clippy::approx_constant)]
     use super::*;
     use crate::model::RobotModel;
     use crate::scene::Scene;

@@ -237,8 +237,8 @@ impl Check<'_> {
             0.5 * (box_size[0] * c + box_size[1] * h),
             0.5 * (box_size[0] * h + box_size[1] * c),
         ];
-        for k in 0..2 {
-            let d = (s.box_start.xyz[k] - s.table.top_center[k]).abs() + half[k];
+        for (k, half_k) in half.iter().enumerate() {
+            let d = (s.box_start.xyz[k] - s.table.top_center[k]).abs() + half_k;
             if d > 0.5 * s.table.size[k] + 1e-9 {
                 return Err(self.err(
                     format!("{p}.box_start.xyz[{k}]"),

@@ -613,8 +613,8 @@ impl Teacher {
             let precise = key.targets.iter().any(Option::is_some);
             let gain = if sloppy && !precise { 3.0 } else { 1.0 };
             let mut reference = key.posture;
-            for i in 0..N_DOF {
-                reference[i] += instructor.posture[i] + gain * noise.sample(&mut rng);
+            for (r, p) in reference.iter_mut().zip(&instructor.posture) {
+                *r += p + gain * noise.sample(&mut rng);
             }
             let mut goals = Vec::new();
             let mut free = [false; N_DOF];

@@ -23,7 +23,11 @@ pub(crate) const STATES: usize = 10;
 /// Replay a demonstration on the robot the way imitate mode does: 10 state means (equal
 /// time bins of the joint trajectory, which is how the HMMs are initialised), linearly
 /// interpolated, guard-checked, from the robot's rest pose and a freshly reset box.
-pub(crate) fn replay(world: &mut World, guard: &CollisionGuard, demo: &Demonstration) -> PlaybackResult {
+pub(crate) fn replay(
+    world: &mut World,
+    guard: &CollisionGuard,
+    demo: &Demonstration,
+) -> PlaybackResult {
     let (waypoints, durations) =
         bin_means(&demo.joint_trajectory(), STATES, world.frame_dt()).expect("bins");
     world.reset().expect("reset");
