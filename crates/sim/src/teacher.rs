@@ -279,7 +279,8 @@ pub struct Demonstration {
     pub amplitude: f64,
     /// Whether it was a sloppy one.
     pub sloppy: bool,
-    /// Largest inverse-kinematics error of a box-touching keyframe, m (a scripting check).
+    /// Largest inverse-kinematics error over the keyframes that have a hand target, m (a
+    /// scripting check: the box-touching ones are solved to well under 1 cm).
     pub max_ik_error: f64,
     /// The frames, 120 Hz.
     pub frames: Vec<MocapFrame>,

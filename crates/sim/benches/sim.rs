@@ -1,0 +1,152 @@
+//! Hot paths of the robot side, compared with the 120 Hz frame budget (8.33 ms):
+//! one simulated frame (robot + box, all substeps) idle and while squeezing the box,
+//! one collision-guard check, forward kinematics of one pose.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group};
+use sim::{
+    Action, ActionKind, ActionPlayer, CollisionGuard, Instructor, JointAngles, PlaybackConfig,
+    RobotModel, Scene, Teacher, World, bin_means,
+};
+
+const BUDGET_S: f64 = 1.0 / 120.0;
+
+fn lab() -> (Scene, RobotModel) {
+    let scene = Scene::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../assets/scenes/lab.json"
+    ))
+    .expect("scene");
+    let model = RobotModel::from_urdf_file(scene.urdf_path()).expect("urdf");
+    (scene, model)
+}
+
+/// The robot holding the box between its hands (a seeded two-handed lift replayed).
+fn squeezing_world(scene: &Scene, model: &RobotModel) -> World {
+    let mut teacher = Teacher::new(scene, model).expect("teacher");
+    let demo = teacher
+        .demonstrate(
+            Action::plain(ActionKind::LiftTwoHands),
+            &Instructor::roster()[0],
+            1,
+            0.0,
+        )
+        .expect("demo");
+    let mut world = World::new(scene, model).expect("world");
+    let guard = CollisionGuard::new(model);
+    let (w, d) = bin_means(&demo.joint_trajectory(), 10, world.frame_dt()).expect("bins");
+    let mut player = ActionPlayer::new(
+        &world.commanded(),
+        &w,
+        &d,
+        world.frame_dt(),
+        &PlaybackConfig::default(),
+    )
+    .expect("player");
+    while let Some(c) = player.next_command(&guard).expect("guard") {
+        world.command(&c.target).expect("command");
+        world.step();
+    }
+    world
+}
+
+fn hug() -> JointAngles {
+    [0.0, 0.45, 0.04, 1.51, -0.48, 0.45, -0.04, -1.51, -0.48]
+}
+
+fn benches_fn(c: &mut Criterion) {
+    let (scene, model) = lab();
+    let guard = CollisionGuard::new(&model);
+
+    let mut idle = World::new(&scene, &model).expect("world");
+    c.bench_function("sim_frame_idle", |b| b.iter(|| idle.step()));
+
+    let mut held = squeezing_world(&scene, &model);
+    c.bench_function("sim_frame_squeezing_box", |b| b.iter(|| held.step()));
+
+    let mut buf = Vec::with_capacity(guard.pairs().len());
+    let free = hug();
+    c.bench_function("guard_check_free_pose", |b| {
+        b.iter(|| {
+            guard
+                .check_into(black_box(&free), &mut buf)
+                .expect("finite")
+        })
+    });
+    let q = std::f64::consts::FRAC_PI_2;
+    let crossed = [0.0, 0.0, 0.0, q, -1.45, 0.0, 0.0, -q, -1.45];
+    c.bench_function("guard_check_colliding_pose", |b| {
+        b.iter(|| {
+            guard
+                .check_into(black_box(&crossed), &mut buf)
+                .expect("finite")
+        })
+    });
+    c.bench_function("forward_kinematics", |b| {
+        b.iter(|| model.forward_kinematics(black_box(&free)))
+    });
+}
+
+/// Mean time of `f` over `n` calls, s.
+// Benchmarks are the one place outside the binary that reads the wall clock
+// (clippy.toml forbids it elsewhere).
+#[allow(clippy::disallowed_methods)]
+fn mean(n: u32, mut f: impl FnMut()) -> f64 {
+    for _ in 0..n / 10 {
+        f();
+    }
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        f();
+    }
+    t.elapsed().as_secs_f64() / f64::from(n)
+}
+
+fn budget_report() {
+    let (scene, model) = lab();
+    let guard = CollisionGuard::new(&model);
+    let mut idle = World::new(&scene, &model).expect("world");
+    let mut held = squeezing_world(&scene, &model);
+    let mut buf = Vec::with_capacity(guard.pairs().len());
+    let free = hug();
+    let rows = [
+        ("sim frame, idle (2 substeps)", mean(2000, || idle.step())),
+        ("sim frame, squeezing the box", mean(2000, || held.step())),
+        (
+            "guard check (free pose)",
+            mean(100_000, || {
+                guard
+                    .check_into(black_box(&free), &mut buf)
+                    .expect("finite")
+            }),
+        ),
+        (
+            "forward kinematics",
+            mean(100_000, || {
+                black_box(model.forward_kinematics(black_box(&free)));
+            }),
+        ),
+    ];
+    println!("\nfraction of the 120 Hz frame budget (8.33 ms):");
+    for (name, s) in rows {
+        println!(
+            "  {name:<32} {:>9.2} µs  = {:>7.4} % of budget",
+            s * 1e6,
+            100.0 * s / BUDGET_S
+        );
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    targets = benches_fn
+}
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    budget_report();
+}
