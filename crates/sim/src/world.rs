@@ -363,6 +363,7 @@ mod tests {
                 worst = worst.max((q[i] - tgt[i]).abs());
             }
         }
+        println!("tracking: hold {hold:.5} rad, moving {worst:.5} rad");
         assert!(worst < 0.01, "tracking error {worst} rad");
     }
 
