@@ -343,6 +343,11 @@ mod tests {
     fn pairs_cover_the_dangerous_contacts_and_skip_joined_links() {
         let g = guard();
         let p = g.pairs();
+        println!(
+            "{} link pairs ({} box pairs) tested",
+            p.len(),
+            g.pairs.len()
+        );
         for must in [
             (Torso, LForearm),
             (Torso, RHand),

@@ -10,6 +10,8 @@ use sim::{Action, ActionKind, CollisionGuard, Instructor, Teacher, World};
 const TRIALS: u64 = 20;
 
 fn trials(kind: ActionKind) -> (Vec<bool>, Vec<f64>) {
+    let mut teacher_rises = Vec::new();
+    let mut tilts = Vec::new();
     let (scene, model) = lab();
     let mut teacher = Teacher::new(&scene, &model).unwrap();
     let mut world = World::new(&scene, &model).unwrap();
@@ -33,10 +35,13 @@ fn trials(kind: ActionKind) -> (Vec<bool>, Vec<f64>) {
             instructor.name,
             d[2]
         );
+        teacher_rises.push(d[2]);
         let r = replay(&mut world, &guard, &demo);
         rises.push(r.final_object[2] - r.start_object[2]);
+        tilts.push(r.final_object[3].abs().max(r.final_object[4].abs()));
         lifted.push(robot_lifted(&r));
     }
+    println!("{kind:?}: teacher rises {teacher_rises:.3?}; robot final tilts {tilts:.2?}");
     (lifted, rises)
 }
 
