@@ -5,6 +5,8 @@
 mod cluster;
 mod eval;
 mod mimic;
+mod nodes;
+mod session;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +27,26 @@ enum Command {
     /// §II): retargeted onto the 9 DOF, clamped to the joint limits, each pose checked for
     /// self-collision before it is sent (§II-B).
     Mimic(mimic::MimicArgs),
+    /// The main job: the simulated teacher demonstrates box lifts (one-handed more often than
+    /// two-handed) and captures the goal (box held at chest height), then the robot imitates
+    /// for 40 iterations through the real-time pipeline, learning its own forward model P_r
+    /// (§III-B, §IV-B, Fig. 4); prints what it learned. Runs on built-in defaults, no lab.
+    Session(session::SessionArgs),
+    /// Watch the teacher (simulated by default, or `--bvh FILE`): each demonstration between
+    /// the start/stop keys is classified against the action database (new HMM below ε) and
+    /// its effect on the box updates P_h, the prior and the state sequence (§II-A, Fig. 1a);
+    /// the goal is captured at the end. With `--db` the databases persist across runs.
+    Watch(session::WatchArgs),
+    /// Imitate: from the box's state and the captured goal the robot picks the MAP action
+    /// (Eq. 3), replays it (HMM state means, guard-checked), measures the result and updates
+    /// P_r; the box is reset between attempts. Needs a `--db` that watching filled.
+    Imitate(session::ImitateArgs),
+    /// Feed the recorded inputs (mocap frames, the teacher's keys) of an MCAP log back through
+    /// the same nodes; the model database is byte-identical to the live run's.
+    Replay(session::ReplayArgs),
+    /// Run one pipeline node as this process (started by `--processes` runs; not for hand use).
+    #[command(hide = true)]
+    Node(session::NodeArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -32,6 +54,11 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Command::Cluster(args) => cluster::run(args),
         Command::Mimic(args) => mimic::run(args),
+        Command::Session(args) => session::session(args),
+        Command::Watch(args) => session::watch(args),
+        Command::Imitate(args) => session::imitate(args),
+        Command::Replay(args) => session::replay(args),
+        Command::Node(args) => session::node(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -155,6 +155,7 @@ pub(crate) fn run(args: &MimicArgs) -> Result<()> {
             if realtime {
                 // Absolute deadlines: lateness never accumulates.
                 let deadline = start + std::time::Duration::from_secs_f64(t);
+                #[allow(clippy::disallowed_methods)] // the binary owns the wall clock
                 let now = std::time::Instant::now();
                 if deadline > now {
                     std::thread::sleep(deadline - now);

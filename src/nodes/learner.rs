@@ -1,0 +1,750 @@
+//! The learner node: the paper's databases and mode logic (`imitation::Learner`) fed in a
+//! deterministic order, the playback of selected actions (HMM state means, interpolated at
+//! 120 Hz, every target checked by the collision guard, §II-B) and the robot's commands.
+//!
+//! Ordering (see [`super`]): inputs are keyed by (capture time, rank, source, sequence) and
+//! applied once both the teacher's and the robot's watermarks have passed them; the command
+//! for robot tick k is sent once everything up to tick k − 1 is applied.
+
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use imitation::bayes_selector::sparse_histogram::{
+    DimKind, DimSpec, Discretizer, DiscretizerBuilder,
+};
+use imitation::bayes_selector::{self, ForwardSource};
+use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
+use pipeline::messages::{
+    COMMAND_GUARD_BLOCKED, CommandMode, ForwardModel, MAX_ACTIONS, NONE_ID, RECOGNITION_NOVEL,
+    Selection, UpdateKind,
+};
+use pipeline::{
+    Event, EventKind, FRAME_PERIOD_NS, Header, MocapFrame, NodeContext, Publisher, RetargetedPose,
+    RobotCommand, Stamper, Subscriber, Wire, WorldState,
+};
+use serde::{Deserialize, Serialize};
+use sim::{ActionPlayer, CollisionGuard, PlaybackConfig};
+
+use super::{
+    COMMAND_RESET_WORLD, Calibration, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT, mark_ready,
+};
+
+/// Attempts made so far in this process (for the progress bar of a threaded run).
+pub(crate) static ATTEMPTS: AtomicU64 = AtomicU64::new(0);
+/// Teacher frames applied so far in this process.
+pub(crate) static FRAMES: AtomicU64 = AtomicU64::new(0);
+
+/// A 9-D object-state grid whose cells are *centred* on the calibrated start state
+/// (positions 0, angles 0, σ = 1; see [`Calibration`]): with edges there, the box resting
+/// at its start would fall on either side of a cell boundary from one observation to the next.
+fn centred_grid(position: f64, angle_bins: u32, scale: f64) -> Result<Discretizer> {
+    let half_bin = std::f64::consts::PI / f64::from(angle_bins);
+    let mut b = DiscretizerBuilder::default();
+    for name in ["X", "Y", "Z"] {
+        b = b.linear(name, -0.5 * position, position);
+    }
+    for name in ["θx", "θy", "θz"] {
+        b = b.dim(DimSpec {
+            name: name.into(),
+            kind: DimKind::Angular {
+                origin: -std::f64::consts::PI - half_bin,
+                period: 2.0 * std::f64::consts::PI,
+                bins: angle_bins,
+            },
+            bits: None,
+        });
+    }
+    for name in ["σx", "σy", "σz"] {
+        b = b.linear(name, 1.0 - 0.5 * scale, scale);
+    }
+    Ok(b.build()?)
+}
+
+/// The learner's settings for a run: the paper's defaults (10-state left-to-right HMMs,
+/// ε = 0, manual segmentation; s_t cells of 5 cm / 30° / 0.5, s_{t+1} cells of 1 cm / 10° /
+/// 0.1 — imitation's default widths, centred as [`centred_grid`] explains), seeded.
+pub(crate) fn learner_config(seed: u64) -> Result<imitation::Config> {
+    Ok(imitation::Config::builder()
+        .condition_grid(centred_grid(0.05, 12, 0.5)?)
+        .outcome_grid(centred_grid(0.01, 36, 0.1)?)
+        .seed(seed)
+        .build()?)
+}
+
+/// One demonstration as the learner classified it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct SegmentRow {
+    pub(crate) action: u32,
+    pub(crate) created: bool,
+    pub(crate) n_frames: usize,
+    pub(crate) best_log_likelihood_per_frame: Option<f64>,
+    /// The box at its start and end (O_h, normalised).
+    pub(crate) s_start: Option<[f64; 9]>,
+    pub(crate) s_end: Option<[f64; 9]>,
+}
+
+/// One robot attempt (Fig. 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct IterationRow {
+    pub(crate) iteration: u32,
+    pub(crate) action: u32,
+    pub(crate) forward_model: String,
+    pub(crate) n_human: u64,
+    pub(crate) n_robot: u64,
+    pub(crate) log_prior: f64,
+    pub(crate) log_forward: f64,
+    pub(crate) success: bool,
+    pub(crate) end_z: f64,
+    /// The box at the attempt's start and end (O_r).
+    pub(crate) s_start: [f64; 9],
+    pub(crate) s_end: [f64; 9],
+    /// Targets the collision guard refused during the playback.
+    pub(crate) blocked_frames: usize,
+}
+
+/// What the learner did in one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct LearnerReport {
+    pub(crate) frames: u64,
+    pub(crate) world_states: u64,
+    pub(crate) segments: Vec<SegmentRow>,
+    pub(crate) iterations: Vec<IterationRow>,
+    pub(crate) goals: Vec<[f64; 9]>,
+    pub(crate) notes: Vec<String>,
+    pub(crate) rejected_inputs: u64,
+    pub(crate) summary: imitation::Summary,
+    /// Messages lost on the way to the learner, per topic (sequence gaps).
+    pub(crate) lost: BTreeMap<String, u64>,
+    pub(crate) stopped_by: String,
+    pub(crate) mode: String,
+    pub(crate) db: Option<std::path::PathBuf>,
+}
+
+/// What waits in the merge queue.
+#[derive(Debug, Clone, Copy)]
+enum Item {
+    Robot(RobotObservation),
+    Teacher(TeacherFrame),
+    Key(imitation::Event),
+}
+
+/// Rank of an item kind among items of equal capture time: the robot's reset before its
+/// observation, the teacher's keys before its frame (a key pressed "at" a frame applies to it).
+const RANK_ROBOT_EVENT: u8 = 0;
+const RANK_ROBOT_WORLD: u8 = 1;
+const RANK_TEACHER_EVENT: u8 = 2;
+const RANK_TEACHER_FRAME: u8 = 3;
+
+type Key = (u64, u8, u32, u64);
+
+struct Ports {
+    mocap: Subscriber<MocapFrame>,
+    poses: Subscriber<RetargetedPose>,
+    world: Subscriber<WorldState>,
+    events: Subscriber<Event>,
+    commands: Publisher<RobotCommand>,
+    decisions: Publisher<pipeline::Decision>,
+    recognition: Publisher<pipeline::RecognitionPosterior>,
+    updates: Publisher<pipeline::ModelUpdate>,
+}
+
+struct Node<'a> {
+    run: &'a RunConfig,
+    learner: Learner,
+    guard: CollisionGuard,
+    calibration: Calibration,
+    frame_dt: f64,
+    rest: [f64; 9],
+    queue: BTreeMap<Key, Item>,
+    raw: BTreeMap<(u32, u64), MocapFrame>,
+    poses: BTreeMap<(u32, u64), RetargetedPose>,
+    /// Capture time of tick 0: the first teacher frame's.
+    t0: Option<u64>,
+    teacher_mark: Option<u64>,
+    robot_mark: u64,
+    next_command: u64,
+    player: Option<(ActionPlayer, u32)>,
+    /// Guard-refused targets of the last finished playback.
+    last_blocked: usize,
+    last_target: [f64; 9],
+    reset_requested: bool,
+    mimic_pose: Option<[f64; 9]>,
+    stamp: Stamper,
+    decision: Option<(u32, bayes_selector::ActionScore)>,
+    last_segment: Option<imitation::SegmentClosed>,
+    attempts: u32,
+    stopped: Option<String>,
+    report: LearnerReport,
+}
+
+fn wire_forward(f: Option<ForwardSource>) -> ForwardModel {
+    match f {
+        None => ForwardModel::None,
+        Some(ForwardSource::Human) => ForwardModel::Human,
+        Some(ForwardSource::Robot) => ForwardModel::Robot,
+    }
+}
+
+/// The label of a forward model in reports.
+pub(crate) fn forward_name(f: Option<ForwardSource>) -> &'static str {
+    match f {
+        None => "none",
+        Some(ForwardSource::Human) => "P_h",
+        Some(ForwardSource::Robot) => "P_r",
+    }
+}
+
+fn wire_decision(header: Header, d: &bayes_selector::Decision) -> pipeline::Decision {
+    let mut m = pipeline::Decision {
+        header,
+        action_id: d.action,
+        selection: match d.mode {
+            bayes_selector::Mode::Map => Selection::Map.code(),
+            _ => Selection::Sampled.code(),
+        },
+        ..pipeline::Decision::ZERO
+    };
+    for (i, s) in d.scores.iter().take(MAX_ACTIONS).enumerate() {
+        m.candidate_ids[i] = s.action;
+        m.forward_model[i] = wire_forward(s.forward_source).code();
+        m.human_count[i] = u32::try_from(s.n_human).unwrap_or(u32::MAX);
+        m.robot_count[i] = u32::try_from(s.n_robot).unwrap_or(u32::MAX);
+        m.log_prior[i] = s.log_prior;
+        m.log_forward[i] = s.log_forward;
+        m.log_posterior[i] = s.posterior.ln();
+        m.count = i as u32 + 1;
+    }
+    m
+}
+
+fn wire_recognition(
+    header: Header,
+    r: &imitation::Recognition,
+    epsilon: f64,
+) -> pipeline::RecognitionPosterior {
+    let mut m = pipeline::RecognitionPosterior {
+        header,
+        best_index: NONE_ID,
+        frames: u32::try_from(r.frames).unwrap_or(u32::MAX),
+        threshold: epsilon,
+        ..pipeline::RecognitionPosterior::ZERO
+    };
+    let mut best: Option<(usize, f64)> = None;
+    for (i, ((id, p), ll)) in r
+        .ids
+        .iter()
+        .zip(&r.posterior)
+        .zip(&r.log_likelihoods)
+        .take(MAX_ACTIONS)
+        .enumerate()
+    {
+        let per_frame = ll / r.frames.max(1) as f64;
+        m.action_ids[i] = *id;
+        m.log_posterior[i] = p.ln();
+        m.log_likelihood_per_frame[i] = per_frame;
+        m.count = i as u32 + 1;
+        if best.is_none_or(|(_, b)| per_frame > b) {
+            best = Some((i, per_frame));
+        }
+    }
+    if let Some((i, b)) = best {
+        m.best_index = i as u32;
+        if b < epsilon {
+            m.flags |= RECOGNITION_NOVEL;
+        }
+    }
+    m
+}
+
+impl Node<'_> {
+    /// Applies every queued input that both watermarks have passed, and sends the commands
+    /// that became due. Returns whether the run's stop rule fired.
+    fn advance(&mut self, ports: &Ports) -> Result<bool> {
+        loop {
+            let (Some(teacher), Some(t0)) = (self.teacher_mark, self.t0) else {
+                return Ok(false);
+            };
+            let bound = teacher.min(self.robot_mark);
+            while let Some(entry) = self.queue.first_entry() {
+                if entry.key().0 > bound {
+                    break;
+                }
+                let (key, item) = entry.remove_entry();
+                self.apply(ports, key.0, item)?;
+                if self.stopped.is_some() {
+                    return Ok(true);
+                }
+            }
+            // Command k answers everything up to tick k − 1.
+            let due = t0 + (self.next_command - 1) * FRAME_PERIOD_NS <= bound;
+            if !due {
+                return Ok(false);
+            }
+            self.command(ports, t0)?;
+            if self.stopped.is_some() {
+                return Ok(true);
+            }
+        }
+    }
+
+    fn step(&mut self, ports: &Ports, input: Input, t: u64) -> Result<()> {
+        match self.learner.step(input, t) {
+            Ok(out) => self.outputs(ports, t, out),
+            Err(e) => {
+                // A refused input changes nothing (imitation's contract): count it, go on.
+                self.report.rejected_inputs += 1;
+                if self.report.rejected_inputs <= 5 {
+                    self.report
+                        .notes
+                        .push(format!("input at {t} ns refused: {e}"));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn apply(&mut self, ports: &Ports, t: u64, item: Item) -> Result<()> {
+        match item {
+            Item::Teacher(f) => {
+                self.report.frames += 1;
+                FRAMES.fetch_add(1, Ordering::Relaxed);
+                if self.learner.mode() == Mode::Mimic {
+                    self.mimic_pose = Some(f.joints);
+                }
+                self.step(ports, Input::TeacherFrame(f), t)
+            }
+            Item::Robot(o) => {
+                self.report.world_states += 1;
+                self.step(ports, Input::RobotObservation(o), t)
+            }
+            Item::Key(e) => self.step(ports, Input::Event(e), t),
+        }
+    }
+
+    fn outputs(&mut self, ports: &Ports, t: u64, out: Vec<Output>) -> Result<()> {
+        for o in out {
+            match o {
+                Output::Recognition(r) => {
+                    let eps = self.learner.model().config().gesture_db().epsilon();
+                    ports
+                        .recognition
+                        .send(&wire_recognition(self.stamp.stamp(t), &r, eps))?;
+                }
+                Output::SegmentClosed(c) => {
+                    self.report.segments.push(SegmentRow {
+                        action: c.action,
+                        created: c.created,
+                        n_frames: c.n_frames,
+                        best_log_likelihood_per_frame: c.best.map(|b| b.1),
+                        s_start: c.s_start,
+                        s_end: c.s_end,
+                    });
+                    self.last_segment = Some(c);
+                }
+                Output::ModelUpdated(u) => self.model_update(ports, t, &u)?,
+                Output::GoalCaptured { centre, .. } => self.report.goals.push(centre),
+                Output::Decision(d) => {
+                    ports
+                        .decisions
+                        .send(&wire_decision(self.stamp.stamp(t), &d))?;
+                    self.decision = d.score(d.action).map(|s| (d.action, *s));
+                }
+                Output::PlayRequest { action, plan } => self.play(t, action, &plan)?,
+                Output::AttemptResult(r) => {
+                    let blocked = self.last_blocked;
+                    let score = self
+                        .decision
+                        .take()
+                        .filter(|(a, _)| *a == r.action)
+                        .map(|(_, s)| s);
+                    self.report.iterations.push(IterationRow {
+                        iteration: r.iteration,
+                        action: r.action,
+                        forward_model: forward_name(r.forward_model_used).into(),
+                        n_human: score.as_ref().map_or(0, |s| s.n_human),
+                        n_robot: score.as_ref().map_or(0, |s| s.n_robot),
+                        log_prior: score.as_ref().map_or(f64::NAN, |s| s.log_prior),
+                        log_forward: score.as_ref().map_or(f64::NAN, |s| s.log_forward),
+                        success: r.success,
+                        end_z: r.s_end[2],
+                        s_start: r.s_start,
+                        s_end: r.s_end,
+                        blocked_frames: blocked,
+                    });
+                    self.reset_requested = true;
+                    self.attempts += 1;
+                    ATTEMPTS.fetch_add(1, Ordering::Relaxed);
+                    if self.run.max_attempts.is_some_and(|m| self.attempts >= m) {
+                        self.stopped = Some(format!("{} attempts", self.attempts));
+                    }
+                }
+                Output::AlreadyInGoal { .. } => {
+                    self.report
+                        .notes
+                        .push("the box was already in the goal: world reset".into());
+                    self.reset_requested = true;
+                }
+                Output::CannotSelect(b) => {
+                    self.report.notes.push(format!("cannot select: {b:?}"));
+                }
+                Output::AttemptAbandoned { action, reason } => {
+                    self.player = None;
+                    self.report.notes.push(format!(
+                        "attempt with action {action} abandoned: {reason:?}"
+                    ));
+                }
+                Output::ModeChanged { to, .. } => {
+                    self.report.mode = format!("{to:?}");
+                    if to == Mode::Idle && self.run.stop_on_idle {
+                        self.stopped = Some("the teacher's idle key".into());
+                    }
+                }
+                Output::SegmentNotLearned { reason, .. } => {
+                    self.report
+                        .notes
+                        .push(format!("segment not learned: {reason}"));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    fn model_update(&mut self, ports: &Ports, t: u64, u: &imitation::ModelUpdate) -> Result<()> {
+        use imitation::ModelUpdate as U;
+        let mut m = pipeline::ModelUpdate {
+            header: self.stamp.stamp(t),
+            action_id: NONE_ID,
+            log_likelihood_per_frame: f64::NAN,
+            ..pipeline::ModelUpdate::ZERO
+        };
+        let seg = self.last_segment;
+        match *u {
+            U::NewAction { action } => {
+                m.kind = UpdateKind::NewAction.code();
+                m.action_id = action;
+            }
+            U::Retrained { action, .. } => {
+                m.kind = UpdateKind::Retrained.code();
+                m.action_id = action;
+            }
+            U::HumanForward { action, n_human } => {
+                m.kind = UpdateKind::HumanForward.code();
+                m.action_id = action;
+                m.human_count = u32::try_from(n_human).unwrap_or(u32::MAX);
+                if let Some(c) = seg {
+                    m.start_state = c.s_start.unwrap_or([f64::NAN; 9]);
+                    m.end_state = c.s_end.unwrap_or([f64::NAN; 9]);
+                    m.log_likelihood_per_frame = c.best.map_or(f64::NAN, |b| b.1);
+                }
+            }
+            U::RobotForward { action, n_robot } => {
+                m.kind = UpdateKind::RobotForward.code();
+                m.action_id = action;
+                m.robot_count = u32::try_from(n_robot).unwrap_or(u32::MAX);
+            }
+            // Prior and state-sequence updates belong to the watched demonstration.
+            _ => m.kind = UpdateKind::HumanForward.code(),
+        }
+        ports.updates.send(&m)?;
+        Ok(())
+    }
+
+    fn play(&mut self, t: u64, action: u32, plan: &hmm::ReplayPlan) -> Result<()> {
+        let mut waypoints = Vec::with_capacity(plan.waypoints.len());
+        for w in &plan.waypoints {
+            let q: [f64; 9] = w.as_slice().try_into().with_context(|| {
+                format!("action {action}: a waypoint has {} values, not 9", w.len())
+            })?;
+            waypoints.push(q);
+        }
+        match ActionPlayer::new(
+            &self.last_target,
+            &waypoints,
+            &plan.durations_s,
+            self.frame_dt,
+            &PlaybackConfig::default(),
+        ) {
+            Ok(p) => self.player = Some((p, action)),
+            Err(e) => {
+                // Not played: the robot did not move, which the next observation measures.
+                self.report
+                    .notes
+                    .push(format!("action {action} could not be played: {e}"));
+                self.step_finished(t)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn step_finished(&mut self, t: u64) -> Result<()> {
+        // Playback-finished outputs nothing of interest (no decision, no result).
+        match self
+            .learner
+            .step(Input::Event(imitation::Event::PlaybackFinished), t)
+        {
+            Ok(_) => Ok(()),
+            Err(e) => bail!("playback finished at {t} ns refused: {e}"),
+        }
+    }
+
+    /// Sends the command for the next robot tick.
+    fn command(&mut self, ports: &Ports, t0: u64) -> Result<()> {
+        let k = self.next_command;
+        let t = t0 + k * FRAME_PERIOD_NS;
+        self.next_command += 1;
+        let mut c = RobotCommand {
+            header: Header::new(SOURCE_LEARNER, k, t),
+            mode: CommandMode::Hold.code(),
+            action_id: NONE_ID,
+            ..RobotCommand::ZERO
+        };
+        if self.reset_requested {
+            self.reset_requested = false;
+            self.player = None;
+            self.last_target = self.rest;
+            c.flags |= COMMAND_RESET_WORLD;
+        } else if let Some((player, action)) = &mut self.player {
+            let action = *action;
+            c.action_id = action;
+            match player.next_command(&self.guard)? {
+                Some(fc) => {
+                    self.last_target = fc.target;
+                    c.mode = CommandMode::Playback.code();
+                    c.step = u32::try_from(fc.frame).unwrap_or(u32::MAX);
+                    if fc.blocked.is_some() {
+                        c.flags |= COMMAND_GUARD_BLOCKED;
+                    }
+                }
+                None => {
+                    self.last_blocked = player.blocked_frames();
+                    self.player = None;
+                    self.step_finished(t)?;
+                }
+            }
+        } else if self.learner.mode() == Mode::Mimic
+            && let Some(q) = self.mimic_pose
+        {
+            // §II-B: a pose predicted to collide is not sent; the robot keeps its previous one.
+            if self.guard.is_free(&q) {
+                self.last_target = q;
+                c.mode = CommandMode::Mimic.code();
+            } else {
+                c.flags |= COMMAND_GUARD_BLOCKED;
+            }
+        }
+        c.joints = self.last_target;
+        ports.commands.send(&c)?;
+        Ok(())
+    }
+
+    /// Moves newly received samples into the merge queue, in the order that makes the
+    /// watermarks safe (frames before events: an event precedes its frame at the source).
+    fn receive(&mut self, ports: &Ports) -> Result<()> {
+        ports.mocap.drain(|f| {
+            self.raw.insert((f.header.source_id, f.header.sequence), f);
+        })?;
+        ports.poses.drain(|p| {
+            self.poses
+                .insert((p.header.source_id, p.header.sequence), p);
+        })?;
+        while let Some(entry) = self.poses.first_entry() {
+            let key = *entry.key();
+            let Some(raw) = self.raw.remove(&key) else {
+                break;
+            };
+            let pose = entry.remove();
+            // Raw frames older than the pose were never retargeted (lost on the way): drop.
+            self.raw.retain(|k, _| *k > key);
+            let t = raw.header.capture_time_ns;
+            let object = raw
+                .objects()
+                .iter()
+                .find(|o| o.is_valid() && o.object_id == 0)
+                .map(|o| self.calibration.teacher_state(o));
+            self.queue.insert(
+                (t, RANK_TEACHER_FRAME, key.0, key.1),
+                Item::Teacher(TeacherFrame {
+                    capture_ns: t,
+                    joints: pose.joints,
+                    object,
+                }),
+            );
+            self.teacher_mark = Some(self.teacher_mark.map_or(t, |m| m.max(t)));
+            if self.t0.is_none() {
+                self.t0 = Some(t);
+                self.robot_mark = self.robot_mark.max(t);
+            }
+        }
+        ports.world.drain(|w| {
+            let t = w.header.capture_time_ns;
+            if let Some(o) = w
+                .objects()
+                .iter()
+                .find(|o| o.is_valid() && o.object_id == 0)
+            {
+                self.queue.insert(
+                    (t, RANK_ROBOT_WORLD, w.header.source_id, w.header.sequence),
+                    Item::Robot(RobotObservation {
+                        capture_ns: t,
+                        object: self.calibration.robot_state(&o.pose),
+                    }),
+                );
+            }
+            self.robot_mark = self.robot_mark.max(t);
+        })?;
+        let calibration = self.calibration;
+        let mut unknown = 0u64;
+        ports.events.drain(|e| {
+            let h = e.header;
+            let robot = h.source_id == SOURCE_ROBOT;
+            let event = match EventKind::from_code(e.kind) {
+                Some(EventKind::SegmentStart) => Some(imitation::Event::SegmentStart),
+                Some(EventKind::SegmentEnd) => Some(imitation::Event::SegmentEnd),
+                Some(EventKind::GoalCapture) => Some(imitation::Event::CaptureGoal {
+                    object: e
+                        .object
+                        .is_valid()
+                        .then(|| calibration.teacher_state(&e.object)),
+                }),
+                Some(EventKind::ModeSwitch) => {
+                    use pipeline::messages::Mode as W;
+                    match W::from_code(e.mode) {
+                        Some(W::Idle) => Some(imitation::Event::SetMode(Mode::Idle)),
+                        Some(W::Mimic) => Some(imitation::Event::SetMode(Mode::Mimic)),
+                        Some(W::Watch) => Some(imitation::Event::SetMode(Mode::Watch)),
+                        Some(W::Imitate) => Some(imitation::Event::SetMode(Mode::Imitate)),
+                        _ => None,
+                    }
+                }
+                Some(EventKind::BoxReset) => Some(imitation::Event::BoxReset),
+                _ => None,
+            };
+            match event {
+                Some(ev) => {
+                    let rank = if robot {
+                        RANK_ROBOT_EVENT
+                    } else {
+                        RANK_TEACHER_EVENT
+                    };
+                    self.queue.insert(
+                        (h.capture_time_ns, rank, h.source_id, h.sequence),
+                        Item::Key(ev),
+                    );
+                }
+                None => unknown += 1,
+            }
+        })?;
+        if unknown > 0 {
+            self.report
+                .notes
+                .push(format!("{unknown} event(s) of unknown kind ignored"));
+        }
+        Ok(())
+    }
+}
+
+/// Runs the learner until its stop rule fires (or it is asked to stop), then saves the model
+/// database (atomically) and writes its report.
+pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
+    let ports = Ports {
+        mocap: ctx.subscriber()?,
+        poses: ctx.subscriber()?,
+        world: ctx.subscriber()?,
+        events: ctx.subscriber()?,
+        commands: ctx.publisher()?,
+        decisions: ctx.publisher()?,
+        recognition: ctx.publisher()?,
+        updates: ctx.publisher()?,
+    };
+    let (scene, model) = run.load_scene()?;
+    let learner = match &run.db_in {
+        Some(p) if p.exists() => Learner::new(imitation::Model::load(p)?)?,
+        _ => Learner::with_config(learner_config(run.seed)?)?,
+    };
+    let mut node = Node {
+        run,
+        learner,
+        guard: CollisionGuard::new(&model),
+        calibration: Calibration::new(&scene),
+        frame_dt: scene.frame_dt(),
+        rest: scene.robot.rest_pose,
+        queue: BTreeMap::new(),
+        raw: BTreeMap::new(),
+        poses: BTreeMap::new(),
+        t0: None,
+        teacher_mark: None,
+        // Tick 0 is the robot's initial world: nothing of the robot's comes before tick 1.
+        robot_mark: 0,
+        next_command: 1,
+        player: None,
+        last_blocked: 0,
+        last_target: scene.robot.rest_pose,
+        reset_requested: false,
+        mimic_pose: None,
+        stamp: Stamper::new(SOURCE_LEARNER),
+        decision: None,
+        last_segment: None,
+        attempts: 0,
+        stopped: None,
+        report: LearnerReport {
+            frames: 0,
+            world_states: 0,
+            segments: Vec::new(),
+            iterations: Vec::new(),
+            goals: Vec::new(),
+            notes: Vec::new(),
+            rejected_inputs: 0,
+            summary: imitation::Summary {
+                actions: Vec::new(),
+                demonstrations: 0,
+                goals: 0,
+                attempts: 0,
+                successes: 0,
+            },
+            lost: BTreeMap::new(),
+            stopped_by: String::new(),
+            mode: "Idle".into(),
+            db: run.db_out.clone(),
+        },
+    };
+    mark_ready(run, ctx.name())?;
+    let inputs: [&dyn pipeline::transport::Input; 4] =
+        [&ports.mocap, &ports.poses, &ports.world, &ports.events];
+    ctx.wait_loop(&inputs, Duration::from_millis(100), |_| {
+        let r: Result<bool> = node.receive(&ports).and_then(|()| node.advance(&ports));
+        match r {
+            Ok(true) => Ok(ControlFlow::Break(())),
+            Ok(false) => Ok(ControlFlow::Continue(())),
+            Err(e) => Err(pipeline::Error::NodeFailed {
+                node: ctx.name().into(),
+                detail: format!("{e:#}"),
+            }),
+        }
+    })?;
+    let mut report = node.report;
+    report.stopped_by = node
+        .stopped
+        .unwrap_or_else(|| "a stop request before the run's end".into());
+    report.summary = node.learner.model().summary();
+    for (name, s) in [
+        ("mocap", ports.mocap.total_stats()),
+        ("retargeted", ports.poses.total_stats()),
+        ("world", ports.world.total_stats()),
+        ("events", ports.events.total_stats()),
+    ] {
+        report.lost.insert(name.into(), s.missing);
+    }
+    if let Some(p) = &run.db_out {
+        node.learner
+            .save(p)
+            .with_context(|| format!("saving the model database {}", p.display()))?;
+    }
+    let path = run.report_path();
+    std::fs::write(&path, serde_json::to_vec_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,398 @@
+//! The real pipeline nodes of Fig. 1 — mocap source, retarget, learner, robot, recorder — as
+//! bodies that run as threads of one process or as `hoapimit node NAME` processes.
+//!
+//! # Data flow and determinism
+//!
+//! ```text
+//! source ──mocap──▶ retarget ──retargeted──▶ learner ──robot_command──▶ robot
+//!   │  └──────────────mocap (object)─────────▶  ▲  ▲                      │
+//!   └──events (teacher keys)───────────────────┘  └──world, events (reset)─┘
+//! ```
+//!
+//! The learner is the one place where streams meet, so it alone decides the order in which
+//! inputs reach [`imitation::Learner::step`]: every input is keyed by (capture time, rank,
+//! source, sequence) and applied only once the watermark of every stream has passed it.
+//! A source sends its events *before* the frame of the same tick, through the same thread, so
+//! an event is always queued by the time a later frame of that source is seen. The robot is
+//! in lockstep with the learner: it steps tick k only on the learner's command for tick k,
+//! which the learner sends once it has applied every input up to tick k − 1. In fast mode
+//! the source never runs more than [`FLOW_WINDOW`] ticks ahead of the learner, so no queue
+//! overflows. Together with the deterministic simulator, the same inputs give the same model
+//! bytes whatever the thread timing — which is what makes replay byte-identical.
+
+pub(crate) mod learner;
+pub(crate) mod retarget;
+pub(crate) mod robot;
+pub(crate) mod source;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use pipeline::{NodeContext, NodeRegistry, ObjectPose};
+use serde::{Deserialize, Serialize};
+use sim::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// Source id of the teacher (simulated teacher, BVH file, replay, or an external bridge).
+pub(crate) const SOURCE_TEACHER: u32 = 1;
+/// Source id of the learner node (decisions, recognition, model updates, robot commands).
+pub(crate) const SOURCE_LEARNER: u32 = 3;
+/// Source id of the robot node (world states, box resets).
+pub(crate) const SOURCE_ROBOT: u32 = 4;
+
+/// `RobotCommand.flags` bit 1 (bit 0 is `COMMAND_GUARD_BLOCKED`): reset the world — robot to
+/// its rest pose, box to its start (the human's job in the paper, §IV-B footnote 4).
+pub(crate) const COMMAND_RESET_WORLD: u32 = 1 << 1;
+
+/// Ticks a fast-mode source may run ahead of the learner (well inside the 512-sample queues).
+pub(crate) const FLOW_WINDOW: u64 = 64;
+
+/// Capture time of tick 0 in fast mode: a fixed virtual epoch, so fast runs are reproducible.
+pub(crate) const FAST_EPOCH_NS: u64 = 1_000_000_000;
+
+/// Node names, in start order (the source starts last, once the others are subscribed).
+pub(crate) const NODE_NAMES: [&str; 5] = ["recorder", "robot", "retarget", "learner", "source"];
+
+/// Where the mocap frames come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) enum SourceSpec {
+    /// The simulated teacher acting out a script.
+    Teacher(Vec<Step>),
+    /// A BVH file played once (joint angles only: no object), then idle frames.
+    Bvh {
+        /// The file.
+        path: PathBuf,
+        /// Joint mapping (default: the shipped CMU mapping).
+        mapping: Option<PathBuf>,
+    },
+    /// The recorded inputs of an MCAP log.
+    Replay(PathBuf),
+}
+
+/// One step of the simulated teacher's script.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) enum Step {
+    /// Press the mode key.
+    SetMode(imitation::Mode),
+    /// Demonstrate an action, pressing start and stop around it (manual segmentation, §II-A).
+    Demo {
+        /// The scripted action.
+        kind: sim::ActionKind,
+        /// Its variant.
+        variant: u8,
+        /// Index into [`sim::Instructor::roster`].
+        instructor: usize,
+        /// Seed of its human variation.
+        seed: u64,
+    },
+    /// Stand at rest with the box put back at its start.
+    Rest(u32),
+    /// Press the goal key (the box is where the last demonstration left it).
+    CaptureGoal,
+}
+
+/// Pacing of the source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub(crate) enum Pace {
+    /// 120 Hz against absolute deadlines.
+    Realtime,
+    /// As fast as the learner keeps up.
+    Fast,
+}
+
+/// Everything the nodes of one run share (serialised into child processes).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct RunConfig {
+    /// Scene file.
+    pub(crate) scene: PathBuf,
+    /// Mocap source.
+    pub(crate) source: SourceSpec,
+    /// Pacing.
+    pub(crate) pace: Pace,
+    /// Seed of the learner's configuration.
+    pub(crate) seed: u64,
+    /// Model database to start from, if it exists.
+    pub(crate) db_in: Option<PathBuf>,
+    /// Where to save the model database at the end.
+    pub(crate) db_out: Option<PathBuf>,
+    /// Stop after this many robot attempts.
+    pub(crate) max_attempts: Option<u32>,
+    /// Stop when the teacher switches to idle.
+    pub(crate) stop_on_idle: bool,
+    /// MCAP file the recorder writes.
+    pub(crate) record: Option<PathBuf>,
+    /// Directory for readiness markers and the learner's report.
+    pub(crate) run_dir: PathBuf,
+}
+
+impl RunConfig {
+    /// The learner's report file.
+    pub(crate) fn report_path(&self) -> PathBuf {
+        self.run_dir.join("learner-report.json")
+    }
+
+    /// The readiness marker of node `name`.
+    pub(crate) fn ready_path(&self, name: &str) -> PathBuf {
+        self.run_dir.join(format!("{name}.ready"))
+    }
+
+    pub(crate) fn load_scene(&self) -> Result<(sim::Scene, sim::RobotModel)> {
+        let scene = sim::Scene::from_file(&self.scene)
+            .with_context(|| format!("loading scene {}", self.scene.display()))?;
+        let model = sim::RobotModel::from_urdf_file(scene.urdf_path())
+            .with_context(|| format!("loading {}", scene.urdf_path().display()))?;
+        Ok((scene, model))
+    }
+}
+
+/// Marks node `name` as subscribed to everything it reads.
+pub(crate) fn mark_ready(run: &RunConfig, name: &str) -> Result<()> {
+    let p = run.ready_path(name);
+    std::fs::write(&p, b"ready\n").with_context(|| format!("writing {}", p.display()))
+}
+
+/// The teacher's origin O_h: its base frame scaled by its size (§II-C, §IV-B).
+pub(crate) fn teacher_origin(scene: &sim::Scene) -> sim::Origin {
+    sim::Origin {
+        pose: scene.teacher.station.base.isometry(),
+        scale: scene.teacher.scale,
+    }
+}
+
+/// Where a station's box starts, in O_v (on the table top, as `sim` places it).
+fn box_start(station: &sim::StationSpec, box_spec: &sim::BoxSpec) -> Isometry3<f64> {
+    let b = &station.box_start;
+    station.base.isometry()
+        * Isometry3::new(
+            Vector3::new(
+                b.xyz[0],
+                b.xyz[1],
+                station.table.top_center[2] + 0.5 * box_spec.size[2],
+            ),
+            Vector3::new(0.0, 0.0, b.yaw),
+        )
+}
+
+/// The linear O_h ↔ O_r correspondence of the learner's states (§II-C: "all observations
+/// are translated, rotated, and scaled to match the current coordinate origin").
+///
+/// The learner needs "the same numbers are the same state" on both sides (imitation's
+/// `State`). Scaling by the teacher's size makes the arms' reach agree, but the box is the
+/// same physical box on two tables (DESIGN.md "One box, two bodies"): resting on the
+/// teacher's table its centre sits 3.5× lower in O_h units than on the robot's. So positions
+/// are taken relative to where the box starts on each side's table — the calibration a lab
+/// does once by placing the box — angles as they are, and σ as the box's own size relative
+/// to the scene's box (`Origin::observe` divides it by the origin's scale; it is multiplied
+/// back: both sides handle the same box).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Calibration {
+    teacher: sim::Origin,
+    teacher_start: [f64; 3],
+    robot_start: [f64; 3],
+}
+
+impl Calibration {
+    pub(crate) fn new(scene: &sim::Scene) -> Self {
+        let teacher = teacher_origin(scene);
+        let robot = sim::Origin {
+            pose: scene.robot.base.isometry(),
+            scale: 1.0,
+        };
+        let one = Vector3::repeat(1.0);
+        let t = teacher.observe(&box_start(&scene.teacher.station, &scene.box_spec), &one);
+        let r = robot.observe(&box_start(&scene.robot, &scene.box_spec), &one);
+        Self {
+            teacher,
+            teacher_start: [t[0], t[1], t[2]],
+            robot_start: [r[0], r[1], r[2]],
+        }
+    }
+
+    /// The teacher's box (seen in O_v) as a learner state.
+    pub(crate) fn teacher_state(&self, o: &ObjectPose) -> imitation::State {
+        let p = &o.pose;
+        let iso = Isometry3::from_parts(
+            Translation3::new(p[0], p[1], p[2]),
+            UnitQuaternion::from_euler_angles(p[3], p[4], p[5]),
+        );
+        let mut s = self.teacher.observe(&iso, &Vector3::new(p[6], p[7], p[8]));
+        for v in &mut s[6..9] {
+            *v *= self.teacher.scale;
+        }
+        for (v, z) in s.iter_mut().zip(self.teacher_start) {
+            *v -= z;
+        }
+        s
+    }
+
+    /// The robot's box (seen in O_r, scale 1) as a learner state.
+    pub(crate) fn robot_state(&self, pose: &[f64; 9]) -> imitation::State {
+        let mut s = *pose;
+        for (v, z) in s.iter_mut().zip(self.robot_start) {
+            *v -= z;
+        }
+        s
+    }
+}
+
+/// A pose of O_v as a pipeline object `[X, Y, Z, θx, θy, θz, σx, σy, σz]` (σ = 1: the scene's
+/// box).
+pub(crate) fn object_in_vicon(pose: &Isometry3<f64>) -> ObjectPose {
+    let t = pose.translation.vector;
+    let (ax, ay, az) = pose.rotation.euler_angles();
+    ObjectPose::new(
+        0,
+        pipeline::messages::Origin::Mocap,
+        [t.x, t.y, t.z, ax, ay, az, 1.0, 1.0, 1.0],
+    )
+}
+
+/// The robot-side observation of the box in O_r (scale 1: already normalised).
+pub(crate) fn robot_object(world: &sim::World) -> ObjectPose {
+    let s = world.box_observation(&world.robot_origin());
+    ObjectPose::new(0, pipeline::messages::Origin::Robot, s)
+}
+
+fn as_pipeline_error(ctx: &NodeContext, e: anyhow::Error) -> pipeline::Error {
+    pipeline::Error::NodeFailed {
+        node: ctx.name().to_string(),
+        detail: format!("{e:#}"),
+    }
+}
+
+/// The real nodes by name, for threads and for `hoapimit node NAME`.
+pub(crate) fn registry(run: RunConfig) -> NodeRegistry {
+    let r1 = run.clone();
+    let r2 = run.clone();
+    let r3 = run.clone();
+    let r4 = run.clone();
+    let r5 = run;
+    NodeRegistry::new()
+        .with("source", move |ctx| {
+            source::run(ctx, &r1).map_err(|e| as_pipeline_error(ctx, e))
+        })
+        .with("retarget", move |ctx| {
+            retarget::run(ctx, &r2).map_err(|e| as_pipeline_error(ctx, e))
+        })
+        .with("learner", move |ctx| {
+            learner::run(ctx, &r3).map_err(|e| as_pipeline_error(ctx, e))
+        })
+        .with("robot", move |ctx| {
+            robot::run(ctx, &r4).map_err(|e| as_pipeline_error(ctx, e))
+        })
+        .with("recorder", move |ctx| {
+            record(ctx, &r5).map_err(|e| as_pipeline_error(ctx, e))
+        })
+}
+
+/// Metadata written into every recording: what replay needs to rebuild the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct RunMeta {
+    /// Learner configuration seed.
+    pub(crate) seed: u64,
+    /// Stop rule: attempts.
+    pub(crate) max_attempts: Option<u32>,
+    /// Stop rule: the teacher's idle key.
+    pub(crate) stop_on_idle: bool,
+    /// Scene file of the live run.
+    pub(crate) scene: PathBuf,
+    /// Whether the live run started from an existing database.
+    pub(crate) started_from_db: bool,
+}
+
+/// The MCAP metadata key of [`RunMeta`] inside the recorder's `hoapimit.run` record.
+pub(crate) const META_RUN: &str = "run";
+
+fn record(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
+    let Some(path) = &run.record else {
+        mark_ready(run, ctx.name())?;
+        return Ok(());
+    };
+    let (_, model) = run.load_scene()?;
+    let meta = RunMeta {
+        seed: run.seed,
+        max_attempts: run.max_attempts,
+        stop_on_idle: run.stop_on_idle,
+        scene: run.scene.clone(),
+        started_from_db: run.db_in.as_ref().is_some_and(|p| p.exists()),
+    };
+    let mut config = pipeline::record::RecorderConfig {
+        link_names: sim::LinkId::ALL
+            .iter()
+            .map(|l| l.urdf_name().to_string())
+            .collect(),
+        object_names: vec!["box".into()],
+        collision_boxes: collision_boxes(&model),
+        ..Default::default()
+    };
+    config
+        .metadata
+        .insert(META_RUN.into(), serde_json::to_string(&meta)?);
+    if path.exists() {
+        std::fs::remove_file(path).with_context(|| format!("replacing {}", path.display()))?;
+    }
+    // The recorder's subscribers exist once `run_recorder` has opened the file; it only
+    // returns at the stop, so readiness is marked from a short helper thread after a check
+    // that the file was created.
+    let ready = run.ready_path(ctx.name());
+    let file = path.clone();
+    let marker = std::thread::spawn(move || {
+        for _ in 0..2000 {
+            if file.exists() {
+                // Subscribers are created before the file (see `run_recorder`); a little
+                // margin covers the event listeners.
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                return std::fs::write(&ready, b"ready\n").is_ok();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        false
+    });
+    let summary = pipeline::record::run_recorder(ctx, path, config)
+        .with_context(|| format!("recording {}", path.display()))?;
+    let _ = marker.join();
+    if summary.missing() > 0 {
+        eprintln!("recorder: {summary}");
+    }
+    Ok(())
+}
+
+/// The robot's collision boxes (Fig. 6) for the recorder's `/scene` channel.
+pub(crate) fn collision_boxes(model: &sim::RobotModel) -> Vec<pipeline::record::CollisionBox> {
+    let mut out = Vec::new();
+    for link in sim::LinkId::ALL {
+        for (i, b) in model.link(link).boxes.iter().enumerate() {
+            let t = b.origin.translation.vector;
+            let q = b.origin.rotation.coords;
+            out.push(pipeline::record::CollisionBox {
+                id: format!("{}_{i}", link.urdf_name()),
+                frame_id: link.urdf_name().to_string(),
+                center: [t.x, t.y, t.z],
+                rotation: [q.x, q.y, q.z, q.w],
+                size: [
+                    2.0 * b.half_extents.x,
+                    2.0 * b.half_extents.y,
+                    2.0 * b.half_extents.z,
+                ],
+            });
+        }
+    }
+    out
+}
+
+/// Waits (polling) until `f` is true or the node is asked to stop; `false` if stopped.
+pub(crate) fn wait_until(ctx: &NodeContext, mut f: impl FnMut() -> Result<bool>) -> Result<bool> {
+    loop {
+        if f()? {
+            return Ok(true);
+        }
+        if ctx.stop_requested() {
+            return Ok(false);
+        }
+        std::thread::sleep(std::time::Duration::from_micros(50));
+    }
+}
+
+/// Reads a file named in an error message.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("reading {}", path.display()))
+}

@@ -1,0 +1,678 @@
+//! `hoapimit session | watch | imitate | replay | node`: the real-time pipeline of Fig. 1 run
+//! end to end — the nodes of [`crate::nodes`] as threads of this process (default) or as
+//! `hoapimit node NAME` processes, supervised, with a one-screen summary at the end.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use pipeline::{Bus, BusConfig, NodeHandle, NodeStatus, Supervisor};
+use serde::Serialize;
+use sim::ActionKind;
+
+use crate::nodes::learner::{ATTEMPTS, FRAMES, LearnerReport};
+use crate::nodes::{self, META_RUN, NODE_NAMES, Pace, RunConfig, RunMeta, SourceSpec, Step};
+
+/// Environment variable carrying a child node's [`RunConfig`] as JSON.
+const ENV_RUN: &str = "HOAPIMIT_RUN";
+
+/// Options every pipeline command shares.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct PipelineArgs {
+    /// Model database: loaded if it exists, saved (atomically) at the end — so `watch` then
+    /// `imitate` on the same file continues where the last run stopped.
+    #[arg(long)]
+    pub(crate) db: Option<PathBuf>,
+    /// Record every service to this MCAP file (Foxglove channels, raw inputs for `replay`).
+    #[arg(long)]
+    pub(crate) record: Option<PathBuf>,
+    /// Pace the source at 120 Hz against absolute deadlines.
+    #[arg(long, conflicts_with = "fast")]
+    pub(crate) realtime: bool,
+    /// Run as fast as the nodes go (headless experiments).
+    #[arg(long)]
+    pub(crate) fast: bool,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Seed of the teacher's variation and of the learner.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// Scene file (robot, table, box, teacher).
+    #[arg(long, default_value = "assets/scenes/lab.json")]
+    pub(crate) scene: PathBuf,
+    /// Run every node as a separate `hoapimit node NAME` process instead of a thread.
+    #[arg(long)]
+    pub(crate) processes: bool,
+    /// iceoryx2 service prefix (default: unique to this run). Reusing the prefix of a run that
+    /// crashed is fine: its dead nodes' shared memory is cleaned at start.
+    #[arg(long)]
+    pub(crate) prefix: Option<String>,
+}
+
+impl PipelineArgs {
+    fn pace(&self, default: Pace) -> Pace {
+        if self.realtime {
+            Pace::Realtime
+        } else if self.fast {
+            Pace::Fast
+        } else {
+            default
+        }
+    }
+}
+
+/// Arguments of `hoapimit session`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct SessionArgs {
+    #[command(flatten)]
+    pub(crate) common: PipelineArgs,
+    /// Demonstrations of the box lift the teacher gives (one-handed twice as often as
+    /// two-handed).
+    #[arg(long, default_value_t = 25)]
+    pub(crate) demos: usize,
+    /// Robot attempts.
+    #[arg(long, default_value_t = 40)]
+    pub(crate) iterations: u32,
+}
+
+/// Arguments of `hoapimit watch`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct WatchArgs {
+    #[command(flatten)]
+    pub(crate) common: PipelineArgs,
+    /// Demonstrations the simulated teacher gives.
+    #[arg(long, default_value_t = 25)]
+    pub(crate) demos: usize,
+    /// Watch a BVH file instead of the simulated teacher (one demonstration, no object).
+    #[arg(long)]
+    pub(crate) bvh: Option<PathBuf>,
+    /// Joint mapping for `--bvh` (default: the shipped CMU mapping).
+    #[arg(long)]
+    pub(crate) mapping: Option<PathBuf>,
+}
+
+/// Arguments of `hoapimit imitate`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ImitateArgs {
+    #[command(flatten)]
+    pub(crate) common: PipelineArgs,
+    /// Robot attempts.
+    #[arg(long, default_value_t = 40)]
+    pub(crate) iterations: u32,
+}
+
+/// Arguments of `hoapimit replay`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ReplayArgs {
+    /// MCAP log written by `--record`.
+    pub(crate) log: PathBuf,
+    /// Where to save the resulting model database.
+    #[arg(long)]
+    pub(crate) db: PathBuf,
+    /// Database the live run started from (when it ran with an existing `--db`).
+    #[arg(long)]
+    pub(crate) from: Option<PathBuf>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Run every node as a separate process.
+    #[arg(long)]
+    pub(crate) processes: bool,
+    /// iceoryx2 service prefix (default: unique to this run).
+    #[arg(long)]
+    pub(crate) prefix: Option<String>,
+}
+
+/// Arguments of `hoapimit node`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct NodeArgs {
+    /// One of: source, retarget, learner, robot, recorder.
+    pub(crate) name: String,
+}
+
+/// The teacher's demonstrations: one- and two-handed box lifts, one-handed twice as often
+/// (DESIGN.md "The teacher's mix makes the prior"), by the three instructors in turn, mostly
+/// the plain variant.
+fn lift_demos(n: usize, seed: u64) -> Vec<Step> {
+    (0..n)
+        .map(|i| Step::Demo {
+            kind: if i % 3 == 1 {
+                ActionKind::LiftTwoHands
+            } else {
+                ActionKind::LiftOneHand
+            },
+            variant: if i % 7 == 6 { 1 } else { 0 },
+            instructor: i % 3,
+            seed: seed.wrapping_mul(1000).wrapping_add(i as u64),
+        })
+        .collect()
+}
+
+/// Watch `n` lifts and capture the goal at the end of the last (the box held at chest height).
+fn watch_script(n: usize, seed: u64) -> Vec<Step> {
+    let mut s = vec![Step::SetMode(imitation::Mode::Watch), Step::Rest(30)];
+    for (i, d) in lift_demos(n, seed).into_iter().enumerate() {
+        if i > 0 {
+            s.push(Step::Rest(30));
+        }
+        s.push(d);
+    }
+    s.push(Step::CaptureGoal);
+    s
+}
+
+fn kinds(steps: &[Step]) -> Vec<ActionKind> {
+    steps
+        .iter()
+        .filter_map(|s| match s {
+            Step::Demo { kind, .. } => Some(*kind),
+            _ => None,
+        })
+        .collect()
+}
+
+fn unique_prefix(given: &Option<String>) -> String {
+    given
+        .clone()
+        .unwrap_or_else(|| BusConfig::unique_prefix("hoapimit"))
+}
+
+fn run_dir(prefix: &str) -> Result<PathBuf> {
+    let dir = std::env::temp_dir().join(format!("hoapimit-run-{prefix}"));
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).with_context(|| format!("clearing {}", dir.display()))?;
+    }
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir)
+}
+
+fn status_text(s: &NodeStatus) -> String {
+    match s {
+        NodeStatus::Failed(d) => format!("failed: {d}"),
+        NodeStatus::Killed(d) => format!("was killed ({d})"),
+        NodeStatus::Finished => "finished".into(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// Runs the nodes of `run` on a bus under `prefix` until the learner's stop rule fires.
+fn execute(
+    run: &RunConfig,
+    prefix: &str,
+    processes: bool,
+    bar_len: Option<u64>,
+) -> Result<LearnerReport> {
+    let bus = Bus::new(BusConfig::new(prefix))?;
+    if !bus.startup_cleanup().is_empty() {
+        eprintln!("{}", bus.startup_cleanup());
+    }
+    let sup = Supervisor::new(bus.clone());
+    let registry = nodes::registry(run.clone());
+    let run_json = serde_json::to_string(run)?;
+    let spawn = |name: &str| -> Result<NodeHandle> {
+        if processes {
+            let exe = std::env::current_exe().context("locating the hoapimit executable")?;
+            let mut cmd = std::process::Command::new(exe);
+            cmd.args(["node", name]).env(ENV_RUN, &run_json);
+            Ok(sup.spawn_process(name, cmd)?)
+        } else {
+            Ok(sup.spawn_registered(&registry, name)?)
+        }
+    };
+    let mut handles: Vec<NodeHandle> = Vec::new();
+    let result = (|| -> Result<()> {
+        // Everyone subscribes before the source publishes its first frame.
+        for name in NODE_NAMES {
+            if name == "recorder" && run.record.is_none() {
+                continue;
+            }
+            if name == "source" {
+                wait_ready(run, &mut handles)?;
+            }
+            handles.push(spawn(name)?);
+        }
+        monitor(&mut handles, processes, bar_len)
+    })();
+    // Stop the rest (the learner has finished): the recorder last, so it drains everything.
+    let mut stop_errors = Vec::new();
+    handles.sort_by_key(|h| h.name() == "recorder");
+    for h in handles {
+        let name = h.name().to_string();
+        if let Err(e) = h.stop(Duration::from_secs(30)) {
+            stop_errors.push(format!("{name}: {e}"));
+        }
+    }
+    let _ = bus.retire();
+    result?;
+    if !stop_errors.is_empty() {
+        bail!("stopping the nodes: {}", stop_errors.join("; "));
+    }
+    let path = run.report_path();
+    let bytes = nodes::read_file(&path)?;
+    let report: LearnerReport = serde_json::from_slice(&bytes)
+        .with_context(|| format!("reading the learner's report {}", path.display()))?;
+    let _ = std::fs::remove_dir_all(&run.run_dir);
+    Ok(report)
+}
+
+fn check_alive(handles: &mut [NodeHandle]) -> Result<()> {
+    for h in handles.iter_mut() {
+        let s = h.status()?;
+        if matches!(s, NodeStatus::Failed(_) | NodeStatus::Killed(_))
+            || (s == NodeStatus::Finished && h.name() != "learner")
+        {
+            bail!(
+                "node {:?}{} {}; the run stops (the others are stopped, their shared memory \
+                 is released; a rerun needs no cleanup)",
+                h.name(),
+                h.pid().map(|p| format!(" (pid {p})")).unwrap_or_default(),
+                status_text(&s)
+            );
+        }
+    }
+    Ok(())
+}
+
+fn wait_ready(run: &RunConfig, handles: &mut [NodeHandle]) -> Result<()> {
+    for _ in 0..6000 {
+        check_alive(handles)?;
+        if handles.iter().all(|h| run.ready_path(h.name()).exists()) {
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    bail!("the nodes did not become ready within 60 s");
+}
+
+fn monitor(handles: &mut [NodeHandle], processes: bool, bar_len: Option<u64>) -> Result<()> {
+    let bar = match (processes, bar_len) {
+        (false, Some(n)) => indicatif::ProgressBar::new(n).with_message("robot attempts"),
+        _ => indicatif::ProgressBar::new_spinner().with_message("teacher frames"),
+    };
+    let start_attempts = ATTEMPTS.load(std::sync::atomic::Ordering::Relaxed);
+    let start_frames = FRAMES.load(std::sync::atomic::Ordering::Relaxed);
+    loop {
+        for h in handles.iter_mut() {
+            if h.name() == "learner" && h.status()? == NodeStatus::Finished {
+                bar.finish_and_clear();
+                return Ok(());
+            }
+        }
+        if let Err(e) = check_alive(handles) {
+            bar.abandon();
+            return Err(e);
+        }
+        let attempts = ATTEMPTS.load(std::sync::atomic::Ordering::Relaxed) - start_attempts;
+        let frames = FRAMES.load(std::sync::atomic::Ordering::Relaxed) - start_frames;
+        if bar_len.is_some() {
+            bar.set_position(attempts);
+        } else {
+            bar.set_position(frames);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// What the summary says about one action.
+#[derive(Debug, Serialize)]
+struct ActionLine {
+    action: u32,
+    sequences: usize,
+    /// Watched demonstrations of each scripted kind assigned to it (ground truth).
+    demonstrated: BTreeMap<String, usize>,
+    n_human: u64,
+    n_robot: u64,
+    attempts: u32,
+    successes: u32,
+    forward_model: String,
+}
+
+/// The end-of-run summary.
+#[derive(Debug, Serialize)]
+struct Summary {
+    command: String,
+    seed: u64,
+    actions_found: usize,
+    actions: Vec<ActionLine>,
+    demonstrations: usize,
+    goal: Option<[f64; 9]>,
+    attempts: usize,
+    successes: usize,
+    success_rate: Option<f64>,
+    /// First iteration whose action differs from iteration 1's.
+    switch_iteration: Option<u32>,
+    iterations: Vec<nodes::learner::IterationRow>,
+    segments: Vec<nodes::learner::SegmentRow>,
+    stopped_by: String,
+    rejected_inputs: u64,
+    lost: BTreeMap<String, u64>,
+    notes: Vec<String>,
+    db: Option<PathBuf>,
+    wall_s: f64,
+}
+
+fn summarise(
+    command: &str,
+    seed: u64,
+    report: LearnerReport,
+    script: &[ActionKind],
+    wall_s: f64,
+) -> Summary {
+    let mut demonstrated: BTreeMap<u32, BTreeMap<String, usize>> = BTreeMap::new();
+    for (seg, kind) in report.segments.iter().zip(script) {
+        *demonstrated
+            .entry(seg.action)
+            .or_default()
+            .entry(kind.name().to_string())
+            .or_default() += 1;
+    }
+    let actions: Vec<ActionLine> = report
+        .summary
+        .actions
+        .iter()
+        .map(|a| ActionLine {
+            action: a.action,
+            sequences: a.sequences,
+            demonstrated: demonstrated.remove(&a.action).unwrap_or_default(),
+            n_human: a.n_human,
+            n_robot: a.n_robot,
+            attempts: a.attempts,
+            successes: a.successes,
+            forward_model: nodes::learner::forward_name(a.last_forward).into(),
+        })
+        .collect();
+    let it = &report.iterations;
+    let successes = it.iter().filter(|r| r.success).count();
+    let switch_iteration = it
+        .first()
+        .and_then(|first| it.iter().find(|r| r.action != first.action))
+        .map(|r| r.iteration);
+    Summary {
+        command: command.into(),
+        seed,
+        actions_found: actions.len(),
+        actions,
+        demonstrations: report.summary.demonstrations,
+        goal: report.goals.last().copied(),
+        attempts: it.len(),
+        successes,
+        success_rate: (!it.is_empty()).then(|| successes as f64 / it.len() as f64),
+        switch_iteration,
+        iterations: report.iterations,
+        segments: report.segments,
+        stopped_by: report.stopped_by,
+        rejected_inputs: report.rejected_inputs,
+        lost: report.lost,
+        notes: report.notes,
+        db: report.db,
+        wall_s,
+    }
+}
+
+fn print(s: &Summary, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(s)?);
+        return Ok(());
+    }
+    println!(
+        "hoapimit {} (seed {}): {} demonstrations with a world change, {} robot attempts, {:.1} s",
+        s.command, s.seed, s.demonstrations, s.attempts, s.wall_s
+    );
+    println!("actions found: {}", s.actions_found);
+    println!(
+        "  action  seqs  demonstrated                         n_h   n_r  tries  ok  forward model"
+    );
+    for a in &s.actions {
+        let demo: Vec<String> = a
+            .demonstrated
+            .iter()
+            .map(|(k, n)| format!("{n}×{k}"))
+            .collect();
+        println!(
+            "  {:>6}  {:>4}  {:<35}  {:>3}  {:>4}  {:>5}  {:>2}  {}",
+            a.action,
+            a.sequences,
+            demo.join(", "),
+            a.n_human,
+            a.n_robot,
+            a.attempts,
+            a.successes,
+            a.forward_model
+        );
+    }
+    if let Some(g) = s.goal {
+        println!(
+            "goal: box at X {:.3} Y {:.3} Z {:.3} (O_h, scaled to the robot)",
+            g[0], g[1], g[2]
+        );
+    }
+    if !s.iterations.is_empty() {
+        println!(
+            "success rate: {}/{} ({:.0} %); action switch at iteration {}",
+            s.successes,
+            s.attempts,
+            100.0 * s.success_rate.unwrap_or(0.0),
+            s.switch_iteration
+                .map_or("— (none)".to_string(), |i| i.to_string())
+        );
+        println!("  iter  action  model   n_h  n_r  ln prior  ln forward  box Z   success");
+        for r in &s.iterations {
+            println!(
+                "  {:>4}  {:>6}  {:<5} {:>4} {:>4}  {:>8.3}  {:>10.3}  {:>6.3}  {}",
+                r.iteration,
+                r.action,
+                r.forward_model,
+                r.n_human,
+                r.n_robot,
+                r.log_prior,
+                r.log_forward,
+                r.end_z,
+                if r.success { "yes" } else { "no" }
+            );
+        }
+    }
+    let lost: u64 = s.lost.values().sum();
+    if lost > 0 || s.rejected_inputs > 0 {
+        println!(
+            "lost messages: {:?}; refused inputs: {}",
+            s.lost, s.rejected_inputs
+        );
+    }
+    for n in s.notes.iter().take(8) {
+        println!("note: {n}");
+    }
+    if let Some(db) = &s.db {
+        println!("model database saved to {}", db.display());
+    }
+    println!("stopped by {}", s.stopped_by);
+    Ok(())
+}
+
+#[allow(clippy::disallowed_methods)] // the binary owns the wall clock (for the summary only)
+fn wall() -> std::time::Instant {
+    std::time::Instant::now()
+}
+
+struct Plan {
+    command: &'static str,
+    source: SourceSpec,
+    pace: Pace,
+    max_attempts: Option<u32>,
+    stop_on_idle: bool,
+    bar: Option<u64>,
+}
+
+fn go(common: &PipelineArgs, plan: Plan, script: &[ActionKind]) -> Result<()> {
+    let prefix = unique_prefix(&common.prefix);
+    let run = RunConfig {
+        scene: common.scene.clone(),
+        source: plan.source,
+        pace: plan.pace,
+        seed: common.seed,
+        db_in: common.db.clone(),
+        db_out: common.db.clone(),
+        max_attempts: plan.max_attempts,
+        stop_on_idle: plan.stop_on_idle,
+        record: common.record.clone(),
+        run_dir: run_dir(&prefix)?,
+    };
+    let start = wall();
+    let report = execute(&run, &prefix, common.processes, plan.bar)?;
+    let s = summarise(
+        plan.command,
+        common.seed,
+        report,
+        script,
+        start.elapsed().as_secs_f64(),
+    );
+    print(&s, common.json)
+}
+
+/// `hoapimit session`.
+pub(crate) fn session(args: &SessionArgs) -> Result<()> {
+    let mut steps = watch_script(args.demos, args.common.seed);
+    steps.push(Step::SetMode(imitation::Mode::Imitate));
+    let script = kinds(&steps);
+    let plan = Plan {
+        command: "session",
+        source: SourceSpec::Teacher(steps),
+        pace: args.common.pace(Pace::Fast),
+        max_attempts: Some(args.iterations),
+        stop_on_idle: false,
+        bar: Some(u64::from(args.iterations)),
+    };
+    go(&args.common, plan, &script)
+}
+
+/// `hoapimit watch`.
+pub(crate) fn watch(args: &WatchArgs) -> Result<()> {
+    let (source, script) = match &args.bvh {
+        Some(path) => (
+            SourceSpec::Bvh {
+                path: path.clone(),
+                mapping: args.mapping.clone(),
+            },
+            Vec::new(),
+        ),
+        None => {
+            let mut steps = watch_script(args.demos, args.common.seed);
+            steps.push(Step::SetMode(imitation::Mode::Idle));
+            let script = kinds(&steps);
+            (SourceSpec::Teacher(steps), script)
+        }
+    };
+    let plan = Plan {
+        command: "watch",
+        source,
+        pace: args.common.pace(Pace::Realtime),
+        max_attempts: None,
+        stop_on_idle: true,
+        bar: None,
+    };
+    go(&args.common, plan, &script)
+}
+
+/// `hoapimit imitate`.
+pub(crate) fn imitate(args: &ImitateArgs) -> Result<()> {
+    let plan = Plan {
+        command: "imitate",
+        source: SourceSpec::Teacher(vec![Step::SetMode(imitation::Mode::Imitate)]),
+        pace: args.common.pace(Pace::Realtime),
+        max_attempts: Some(args.iterations),
+        stop_on_idle: false,
+        bar: Some(u64::from(args.iterations)),
+    };
+    go(&args.common, plan, &[])
+}
+
+/// The run description the recorder stored in `log`.
+fn read_meta(log: &Path) -> Result<RunMeta> {
+    // Checks every CRC first: a corrupt or truncated log is an error naming the file.
+    pipeline::record::LogReader::open(log)?.read_all()?;
+    let bytes = nodes::read_file(log)?;
+    let reader = pipeline::mcap::read::LinearReader::new(&bytes)
+        .with_context(|| format!("{}: not a readable MCAP file", log.display()))?;
+    for record in reader {
+        let record = record.with_context(|| format!("{}: bad MCAP record", log.display()))?;
+        if let pipeline::mcap::records::Record::Metadata(m) = record
+            && m.name == "hoapimit.run"
+            && let Some(json) = m.metadata.get(META_RUN)
+        {
+            return serde_json::from_str(json)
+                .with_context(|| format!("{}: bad run metadata", log.display()));
+        }
+    }
+    bail!(
+        "{}: no hoapimit run metadata: not a recording of hoapimit --record",
+        log.display()
+    )
+}
+
+/// `hoapimit replay`.
+pub(crate) fn replay(args: &ReplayArgs) -> Result<()> {
+    let meta = read_meta(&args.log)?;
+    if meta.started_from_db && args.from.is_none() {
+        eprintln!(
+            "warning: the live run started from an existing database; pass it with --from \
+             for an identical result"
+        );
+    }
+    if let Some(from) = &args.from {
+        // Never modify the starting database: copy it to the output first.
+        std::fs::copy(from, &args.db)
+            .with_context(|| format!("copying {} to {}", from.display(), args.db.display()))?;
+    } else if args.db.exists() {
+        std::fs::remove_file(&args.db)
+            .with_context(|| format!("replacing {}", args.db.display()))?;
+    }
+    let prefix = unique_prefix(&args.prefix);
+    let run = RunConfig {
+        scene: meta.scene.clone(),
+        source: SourceSpec::Replay(args.log.clone()),
+        pace: Pace::Fast,
+        seed: meta.seed,
+        db_in: Some(args.db.clone()),
+        db_out: Some(args.db.clone()),
+        max_attempts: meta.max_attempts,
+        stop_on_idle: meta.stop_on_idle,
+        record: None,
+        run_dir: run_dir(&prefix)?,
+    };
+    let start = wall();
+    let report = execute(
+        &run,
+        &prefix,
+        args.processes,
+        meta.max_attempts.map(u64::from),
+    )?;
+    let s = summarise(
+        "replay",
+        meta.seed,
+        report,
+        &[],
+        start.elapsed().as_secs_f64(),
+    );
+    print(&s, args.json)
+}
+
+/// `hoapimit node NAME`: one node of a run, started by a supervisor.
+pub(crate) fn node(args: &NodeArgs) -> Result<()> {
+    let json = std::env::var(ENV_RUN).with_context(|| {
+        format!("{ENV_RUN} is not set: `hoapimit node` is started by a pipeline run")
+    })?;
+    let run: RunConfig =
+        serde_json::from_str(&json).with_context(|| format!("parsing {ENV_RUN}"))?;
+    if std::env::var(pipeline::node::ENV_NODE).ok().as_deref() != Some(args.name.as_str()) {
+        bail!(
+            "{} must name the node {:?}: `hoapimit node` is started by a pipeline run",
+            pipeline::node::ENV_NODE,
+            args.name
+        );
+    }
+    match pipeline::child_main(&nodes::registry(run)) {
+        Some(r) => Ok(r?),
+        None => bail!("{} is not set", pipeline::node::ENV_NODE),
+    }
+}
