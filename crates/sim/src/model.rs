@@ -1037,4 +1037,29 @@ mod tests {
                 .contains("/nonexistent/hoap2.urdf")
         );
     }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(200))]
+            /// Truncated or corrupted URDF never panics the loader: it parses or it errors
+            /// naming the file.
+            #[test]
+            fn corrupted_urdf_is_an_error_not_a_panic(cut in 0usize..20_000, at in 0usize..20_000, byte in 0u8..128) {
+                let text = urdf_text();
+                let cut = cut.min(text.len());
+                let mut bytes = text.as_bytes()[..cut].to_vec();
+                if !bytes.is_empty() {
+                    let i = at % bytes.len();
+                    bytes[i] = byte;
+                }
+                let s = String::from_utf8_lossy(&bytes);
+                if let Err(e) = RobotModel::from_urdf_str(&s, "fuzz.urdf") {
+                    prop_assert!(e.to_string().starts_with("fuzz.urdf"), "{e}");
+                }
+            }
+        }
+    }
 }

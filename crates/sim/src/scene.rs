@@ -404,4 +404,29 @@ pub(crate) mod tests {
                 .contains("/nonexistent/lab.json")
         );
     }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(200))]
+            /// Truncated or corrupted scene JSON never panics: it loads or it errors naming
+            /// the file.
+            #[test]
+            fn corrupted_scene_is_an_error_not_a_panic(cut in 0usize..6_000, at in 0usize..6_000, byte in 0u8..128) {
+                let text = std::fs::read_to_string(lab_path()).unwrap();
+                let cut = cut.min(text.len());
+                let mut bytes = text.as_bytes()[..cut].to_vec();
+                if !bytes.is_empty() {
+                    let i = at % bytes.len();
+                    bytes[i] = byte;
+                }
+                let s = String::from_utf8_lossy(&bytes);
+                if let Err(e) = Scene::from_json_str(&s, "fuzz.json", ".") {
+                    prop_assert!(e.to_string().starts_with("fuzz.json"), "{e}");
+                }
+            }
+        }
+    }
 }

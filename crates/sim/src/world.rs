@@ -432,6 +432,9 @@ mod tests {
 
     #[test]
     fn reset_box_restores_the_start_at_rest() {
+        let from_file = World::from_scene_file(crate::scene::tests::lab_path()).unwrap();
+        let d = from_file.box_start().translation.vector - from_file.box_pose().translation.vector;
+        assert!(d.norm() < 1e-6);
         let mut w = open_space();
         let start = w.box_pose();
         for _ in 0..30 {
