@@ -12,9 +12,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use imitation::bayes_selector::sparse_histogram::{
-    DimKind, DimSpec, Discretizer, DiscretizerBuilder,
-};
 use imitation::bayes_selector::{self, ForwardSource};
 use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
 use pipeline::messages::{
@@ -37,41 +34,11 @@ pub(crate) static ATTEMPTS: AtomicU64 = AtomicU64::new(0);
 /// Teacher frames applied so far in this process.
 pub(crate) static FRAMES: AtomicU64 = AtomicU64::new(0);
 
-/// A 9-D object-state grid whose cells are *centred* on the calibrated start state
-/// (positions 0, angles 0, σ = 1; see [`Calibration`]): with edges there, the box resting
-/// at its start would fall on either side of a cell boundary from one observation to the next.
-fn centred_grid(position: f64, angle_bins: u32, scale: f64) -> Result<Discretizer> {
-    let half_bin = std::f64::consts::PI / f64::from(angle_bins);
-    let mut b = DiscretizerBuilder::default();
-    for name in ["X", "Y", "Z"] {
-        b = b.linear(name, -0.5 * position, position);
-    }
-    for name in ["θx", "θy", "θz"] {
-        b = b.dim(DimSpec {
-            name: name.into(),
-            kind: DimKind::Angular {
-                origin: -std::f64::consts::PI - half_bin,
-                period: 2.0 * std::f64::consts::PI,
-                bins: angle_bins,
-            },
-            bits: None,
-        });
-    }
-    for name in ["σx", "σy", "σz"] {
-        b = b.linear(name, 1.0 - 0.5 * scale, scale);
-    }
-    Ok(b.build()?)
-}
-
 /// The learner's settings for a run: the paper's defaults (10-state left-to-right HMMs,
 /// ε = 0, manual segmentation; s_t cells of 5 cm / 30° / 0.5, s_{t+1} cells of 1 cm / 10° /
-/// 0.1 — imitation's default widths, centred as [`centred_grid`] explains), seeded.
+/// 0.1, centred on the box at rest), seeded.
 pub(crate) fn learner_config(seed: u64) -> Result<imitation::Config> {
-    Ok(imitation::Config::builder()
-        .condition_grid(centred_grid(0.05, 12, 0.5)?)
-        .outcome_grid(centred_grid(0.01, 36, 0.1)?)
-        .seed(seed)
-        .build()?)
+    Ok(imitation::Config::builder().seed(seed).build()?)
 }
 
 /// One demonstration as the learner classified it.

@@ -237,7 +237,7 @@ fn default_grid(position: f64, angle_bins: u32, scale: f64) -> Discretizer {
     DiscretizerBuilder::object_state(position, angle_bins, scale)
         .build()
         // Constants, not outside data: the unit test `defaults_build_and_equal_default` runs it.
-        .expect("the default object-state grids are valid")
+        .expect("the default object-state grids are valid") // ok: constants
 }
 
 impl Default for ConfigBuilder {

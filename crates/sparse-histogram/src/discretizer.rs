@@ -695,19 +695,34 @@ impl DiscretizerBuilder {
     }
 
     /// The paper's 9-D object observation [X, Y, Z, θx, θy, θz, σx, σy, σz] (§II-C):
-    /// positions in bins of `position_width` (DESIGN.md: 1 cm) from 0, angles in
-    /// `angle_bins` bins on (−π, π], scales in bins of `scale_width` from 0.
+    /// positions in bins of `position_width` (DESIGN.md: 1 cm), angles in `angle_bins` bins
+    /// around the circle, scales in bins of `scale_width`.
+    ///
+    /// The cells are *centred* on the resting state — position 0, angle 0, scale 1 — not
+    /// bounded by it: an object at rest jitters by a fraction of a millimetre or degree from
+    /// one observation to the next, and with a cell edge at its value it would fall on either
+    /// side of it at random (the same box at rest read as two states).
     pub fn object_state(position_width: f64, angle_bins: u32, scale_width: f64) -> Self {
+        let half_angle = PI / f64::from(angle_bins.max(1));
+        let angular = |name: &str| DimSpec {
+            name: name.into(),
+            kind: DimKind::Angular {
+                origin: -PI - half_angle,
+                period: 2.0 * PI,
+                bins: angle_bins,
+            },
+            bits: None,
+        };
         Self::default()
-            .linear("X", 0.0, position_width)
-            .linear("Y", 0.0, position_width)
-            .linear("Z", 0.0, position_width)
-            .angular("θx", angle_bins)
-            .angular("θy", angle_bins)
-            .angular("θz", angle_bins)
-            .linear("σx", 0.0, scale_width)
-            .linear("σy", 0.0, scale_width)
-            .linear("σz", 0.0, scale_width)
+            .linear("X", -0.5 * position_width, position_width)
+            .linear("Y", -0.5 * position_width, position_width)
+            .linear("Z", -0.5 * position_width, position_width)
+            .dim(angular("θx"))
+            .dim(angular("θy"))
+            .dim(angular("θz"))
+            .linear("σx", 1.0 - 0.5 * scale_width, scale_width)
+            .linear("σy", 1.0 - 0.5 * scale_width, scale_width)
+            .linear("σz", 1.0 - 0.5 * scale_width, scale_width)
     }
 
     /// Validate every dimension and pack the key layout.
@@ -1052,5 +1067,32 @@ mod tests {
         assert_eq!(back, d);
         let broken = json.replace("0.05", "-0.05");
         assert!(serde_json::from_str::<Discretizer>(&broken).is_err());
+    }
+}
+
+#[cfg(test)]
+mod object_state_tests {
+    use super::*;
+
+    #[test]
+    fn object_state_cells_are_centred_on_the_resting_state() {
+        let d = DiscretizerBuilder::object_state(0.01, 36, 0.1)
+            .build()
+            .unwrap();
+        let rest = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let key = d.cell(&rest).unwrap();
+        // Jitter well inside half a cell either way stays in the same cell.
+        for sign in [-1.0, 1.0] {
+            let jittered: Vec<f64> = rest
+                .iter()
+                .enumerate()
+                .map(|(i, v)| v + sign * if (3..6).contains(&i) { 0.01 } else { 0.002 })
+                .collect();
+            assert_eq!(d.cell(&jittered).unwrap(), key);
+        }
+        let centre = d.centre(key);
+        for (c, r) in centre.iter().zip(rest) {
+            assert!((c - r).abs() < 1e-12, "{centre:?}");
+        }
     }
 }
