@@ -20,8 +20,9 @@
 //!   retargeted windows of the clip, each replicated 8×), checks it with
 //!   `CollisionGuard::check_into`, and publishes a `RobotCommand` (the guard's hold rule of
 //!   §II-B applied). The recogniser and retargeter restart at every clip cycle (a segment).
-//! - **command** thread — subscribes to `robot_command` in the same wait mode and records
-//!   arrival − capture.
+//! - **command** thread — subscribes to `robot_command` and records arrival − capture. It
+//!   waits on events in both modes (`FRAME_LATENCY_SPIN_RECEIVER=1` makes it spin in spin
+//!   mode too: two spinners on this 2-core machine starve the publisher process).
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -228,9 +229,11 @@ struct Received {
 fn command_node(
     ctx: &NodeContext,
     expect: u64,
+    mode: WaitMode,
     ready: mpsc::Sender<()>,
 ) -> pipeline::Result<Received> {
-    let commands = ctx.subscriber::<RobotCommand>()?;
+    let commands =
+        ctx.subscriber_with::<RobotCommand>(mode, ctx.bus().config().subscriber_buffer)?;
     let _ = ready.send(());
     let clock = ctx.clock().clone();
     let mut latency = LatencyStats::with_capacity(expect as usize);
@@ -263,6 +266,13 @@ struct ModeResult {
     stages: StageTimes,
 }
 
+/// Whether the command receiver spins too in spin mode (`FRAME_LATENCY_SPIN_RECEIVER=1`).
+/// Off by default: with the frame thread spinning, a second spinner leaves the 2-core machine
+/// no core for the publisher process, and the tail measures the scheduler, not the frame.
+fn spin_receiver() -> bool {
+    std::env::var("FRAME_LATENCY_SPIN_RECEIVER").is_ok_and(|v| v == "1")
+}
+
 fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64) -> Result<ModeResult> {
     let stages = build_stages()?;
     let bus = Bus::new(
@@ -273,7 +283,13 @@ fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64) -> Result<ModeResult> {
     let sup = Supervisor::new(bus.clone());
     let (ready_tx, ready_rx) = mpsc::channel();
     let tx = ready_tx.clone();
-    let receiver = sup.spawn_thread("command", move |ctx| command_node(ctx, frames, tx))?;
+    let rx_mode = if spin_receiver() {
+        mode
+    } else {
+        WaitMode::Event
+    };
+    let receiver =
+        sup.spawn_thread("command", move |ctx| command_node(ctx, frames, rx_mode, tx))?;
     let frame = sup.spawn_thread("frame", move |ctx| frame_node(ctx, stages, ready_tx))?;
     for _ in 0..2 {
         ready_rx
@@ -347,6 +363,14 @@ fn parent() -> Result<()> {
         "full frame: publisher process (CMU 115_02 skeleton frames) -> retarget -> recognise \
          ({MODELS} HMMs) -> guard -> robot command received; {frames} frames per mode at \
          {rate} Hz; budget 8.33 ms"
+    );
+    println!(
+        "mode = how the frame thread waits for mocap; the command receiver waits on events{}",
+        if spin_receiver() {
+            " (spins too in spin mode: FRAME_LATENCY_SPIN_RECEIVER=1)"
+        } else {
+            " in both modes"
+        }
     );
     println!(
         "{:<6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6} | {:>9} {:>9} {:>9} {:>9} {:>8}",
