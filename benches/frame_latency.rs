@@ -157,6 +157,8 @@ struct StageTimes {
     recognise: u64,
     guard: u64,
     total: u64,
+    /// p99 of the whole stage (receive → command sent), ns.
+    total_p99: u64,
     blocked: u64,
     bad: u64,
 }
@@ -171,6 +173,7 @@ fn frame_node(
     let _ = ready.send(());
     let clock = ctx.clock().clone();
     let mut t = StageTimes::default();
+    let mut per_frame = LatencyStats::with_capacity(1 << 17);
     let mut pairs = Vec::with_capacity(16);
     let mut safe = [0.0; 9];
     ctx.wait_loop(&[&frames], Duration::from_millis(100), |_| {
@@ -213,10 +216,13 @@ fn frame_node(
             t.retarget += t1 - t0;
             t.recognise += t2 - t1;
             t.guard += t3 - t2;
-            t.total += clock.now_ns() - t0;
+            let dt = clock.now_ns() - t0;
+            t.total += dt;
+            per_frame.record(dt);
         }
         Ok(ControlFlow::Continue(()))
     })?;
+    t.total_p99 = per_frame.summary().map_or(0, |s| s.p99_ns);
     Ok(t)
 }
 
@@ -373,7 +379,7 @@ fn parent() -> Result<()> {
         }
     );
     println!(
-        "{:<6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6} | {:>9} {:>9} {:>9} {:>9} {:>8}",
+        "{:<6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6} | {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}",
         "mode",
         "frames",
         "p50 µs",
@@ -386,6 +392,7 @@ fn parent() -> Result<()> {
         "recognise",
         "guard",
         "stage",
+        "stage p99",
         "blocked",
     );
     let mut failed = Vec::new();
@@ -398,7 +405,7 @@ fn parent() -> Result<()> {
                 let mean = |ns: u64| ns as f64 / n / 1e3;
                 println!(
                     "{:<6} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>8.3}% {:>6} | {:>7.2}µs \
-                     {:>7.2}µs {:>7.2}µs {:>7.2}µs {:>8}",
+                     {:>7.2}µs {:>7.2}µs {:>7.2}µs {:>7.1}µs {:>8}",
                     name,
                     s.count,
                     s.p50_ns as f64 / 1e3,
@@ -411,6 +418,7 @@ fn parent() -> Result<()> {
                     mean(r.stages.recognise),
                     mean(r.stages.guard),
                     mean(r.stages.total),
+                    r.stages.total_p99 as f64 / 1e3,
                     r.stages.blocked,
                 );
                 if r.stages.bad > 0 {
@@ -424,7 +432,7 @@ fn parent() -> Result<()> {
         }
     }
     println!(
-        "per-stage columns: mean time inside the frame thread (stage = receive → command sent)"
+        "per-stage columns: mean time inside the frame thread (stage = receive → command sent; its p99 too)"
     );
     if failed.is_empty() {
         Ok(())
