@@ -93,6 +93,35 @@ fn record_then_replay_gives_a_byte_identical_database_and_bad_files_are_named() 
         assert!(c.messages > 0, "{channel} is empty");
     }
 
+    // An independent reader (the Python `mcap` package, installed by .ci/run) reads the same
+    // session recording: every channel with the message count our reader found, the Foxglove
+    // schemas, each JSON message's timestamp equal to its log time, raw records of the right
+    // size. Skips loudly if python3 or the package is missing.
+    let expected: serde_json::Map<String, Value> = summary
+        .channels
+        .iter()
+        .map(|(topic, c)| (topic.clone(), Value::from(c.messages)))
+        .collect();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/pipeline/tests/check_mcap.py");
+    match Command::new("python3")
+        .arg(&script)
+        .arg(&log)
+        .arg(Value::Object(expected).to_string())
+        .output()
+    {
+        Ok(o) if o.status.code() == Some(3) => {
+            eprintln!(
+                "SKIPPED the independent MCAP reader check: python package `mcap` is not installed"
+            );
+        }
+        Ok(o) => assert!(
+            o.status.success(),
+            "python mcap reader rejected the session log: {}",
+            String::from_utf8_lossy(&o.stderr)
+        ),
+        Err(e) => eprintln!("SKIPPED the independent MCAP reader check: cannot run python3 ({e})"),
+    }
+
     // A truncated log and a corrupt database are errors that name the file.
     let bytes = std::fs::read(&log).unwrap();
     let cut = path(dir.path(), "cut.mcap");
