@@ -26,21 +26,21 @@
 //!     let frames: Vec<[f64; 1]> = (0..40)
 //!         .map(|t| [a + (b - a) * t as f64 / 39.0 + wiggle * (t as f64 * 1.7).sin()])
 //!         .collect();
-//!     Sequence::from_frames(&frames).unwrap()
+//!     Sequence::from_frames(&frames)
 //! };
 //! let cfg = GestureDbConfig::builder()
 //!     .hmm(HmmConfig::builder().n_states(4).build()?)
 //!     .build()?;
 //! let mut db = GestureDatabase::new(cfg)?;
-//! let a = db.observe(ramp(0.0, 1.0, 0.01))?;
-//! let b = db.observe(ramp(1.0, 0.0, 0.01))?;
-//! let c = db.observe(ramp(0.0, 1.0, 0.02))?;
+//! let a = db.observe(ramp(0.0, 1.0, 0.01)?)?;
+//! let b = db.observe(ramp(1.0, 0.0, 0.01)?)?;
+//! let c = db.observe(ramp(0.0, 1.0, 0.02)?)?;
 //! assert!(a.created && b.created && !c.created);
 //! assert_eq!(c.action, a.action);
 //!
 //! // Frame-by-frame recognition of a new rising ramp.
 //! let mut rec = db.recognizer()?;
-//! for frame in ramp(0.0, 1.0, 0.015).frames() {
+//! for frame in ramp(0.0, 1.0, 0.015)?.frames() {
 //!     rec.push(frame)?;
 //! }
 //! assert_eq!(rec.best().map(|(id, _)| id), Some(a.action));

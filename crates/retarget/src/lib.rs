@@ -21,11 +21,11 @@
 //!
 //! let config = MappingConfig::cmu_cgspeed()?;
 //! let mut retargeter = Retargeter::for_skeleton(bvh.skeleton(), &config)?;
-//! let pose = retargeter.step(TeacherFrame::Skeleton(bvh.frame(0).unwrap()))?;
+//! let pose = retargeter.step(TeacherFrame::Skeleton(bvh.frame(0).ok_or("the clip has no frame 0")?))?;
 //! // T-pose: left arm out sideways (roll 82°), pitch 90°, no elbow flexion.
 //! assert!((pose.q[Dof::LeftShoulderRoll.index()] - 82f64.to_radians()).abs() < 1e-9);
 //! assert!(pose.q[Dof::LeftElbow.index()].abs() < 1e-9);
-//! # Ok::<(), retarget::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
 

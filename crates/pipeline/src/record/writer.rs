@@ -75,7 +75,7 @@ struct Channels {
 /// use pipeline::record::{LogReader, McapRecorder, RecorderConfig};
 /// use pipeline::{Event, EventKind, Header, Message};
 ///
-/// let dir = tempfile::tempdir().unwrap();
+/// let dir = tempfile::tempdir()?;
 /// let path = dir.path().join("run.mcap");
 /// let mut rec = McapRecorder::create(&path, RecorderConfig::default())?;
 /// let e = Event::new(Header::new(1, 0, 1_000), EventKind::SegmentStart);
@@ -83,7 +83,7 @@ struct Channels {
 /// rec.finish()?;
 /// let back: Vec<_> = LogReader::open(&path)?.collect::<Result<_, _>>()?;
 /// assert_eq!(back[0].message, e.into_any());
-/// # Ok::<(), pipeline::Error>(())
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct McapRecorder {
     path: PathBuf,
