@@ -135,7 +135,7 @@ pub(crate) struct NodeArgs {
 /// The teacher's demonstrations: one- and two-handed box lifts, one-handed twice as often
 /// (DESIGN.md "The teacher's mix makes the prior"), by the three instructors in turn, mostly
 /// the plain variant.
-fn lift_demos(n: usize, seed: u64) -> Vec<Step> {
+pub(crate) fn lift_demos(n: usize, seed: u64) -> Vec<Step> {
     (0..n)
         .map(|i| Step::Demo {
             kind: if i % 3 == 1 {
@@ -151,7 +151,7 @@ fn lift_demos(n: usize, seed: u64) -> Vec<Step> {
 }
 
 /// Watch `n` lifts and capture the goal at the end of the last (the box held at chest height).
-fn watch_script(n: usize, seed: u64) -> Vec<Step> {
+pub(crate) fn watch_script(n: usize, seed: u64) -> Vec<Step> {
     let mut s = vec![Step::SetMode(imitation::Mode::Watch), Step::Rest(30)];
     for (i, d) in lift_demos(n, seed).into_iter().enumerate() {
         if i > 0 {
@@ -163,7 +163,7 @@ fn watch_script(n: usize, seed: u64) -> Vec<Step> {
     s
 }
 
-fn kinds(steps: &[Step]) -> Vec<ActionKind> {
+pub(crate) fn kinds(steps: &[Step]) -> Vec<ActionKind> {
     steps
         .iter()
         .filter_map(|s| match s {
@@ -173,13 +173,13 @@ fn kinds(steps: &[Step]) -> Vec<ActionKind> {
         .collect()
 }
 
-fn unique_prefix(given: &Option<String>) -> String {
+pub(crate) fn unique_prefix(given: &Option<String>) -> String {
     given
         .clone()
         .unwrap_or_else(|| BusConfig::unique_prefix("hoapimit"))
 }
 
-fn run_dir(prefix: &str) -> Result<PathBuf> {
+pub(crate) fn run_dir(prefix: &str) -> Result<PathBuf> {
     let dir = std::env::temp_dir().join(format!("hoapimit-run-{prefix}"));
     if dir.exists() {
         std::fs::remove_dir_all(&dir).with_context(|| format!("clearing {}", dir.display()))?;
@@ -198,7 +198,7 @@ fn status_text(s: &NodeStatus) -> String {
 }
 
 /// Runs the nodes of `run` on a bus under `prefix` until the learner's stop rule fires.
-fn execute(
+pub(crate) fn execute(
     run: &RunConfig,
     prefix: &str,
     processes: bool,
