@@ -146,6 +146,7 @@ pub(crate) fn lift_demos(n: usize, seed: u64) -> Vec<Step> {
             variant: if i % 7 == 6 { 1 } else { 0 },
             instructor: i % 3,
             seed: seed.wrapping_mul(1000).wrapping_add(i as u64),
+            speed: 1.0,
         })
         .collect()
 }

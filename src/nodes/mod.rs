@@ -83,11 +83,19 @@ pub(crate) enum Step {
         instructor: usize,
         /// Seed of its human variation.
         seed: u64,
+        /// Factor on the instructor's own speed (1 = their pace; the teacher keeps every
+        /// demonstration within 0.7–1.3 of the script's timing).
+        #[serde(default = "unit_speed")]
+        speed: f64,
     },
     /// Stand at rest with the box put back at its start.
     Rest(u32),
     /// Press the goal key (the box is where the last demonstration left it).
     CaptureGoal,
+}
+
+fn unit_speed() -> f64 {
+    1.0
 }
 
 /// Pacing of the source.

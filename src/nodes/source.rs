@@ -139,10 +139,12 @@ fn teacher(out: &mut Emitter<'_>, run: &RunConfig, steps: &[Step]) -> Result<()>
                 variant,
                 instructor,
                 seed,
+                speed,
             } => {
-                let who = &roster[instructor % roster.len()];
+                let mut who = roster[instructor % roster.len()].clone();
+                who.speed *= speed;
                 let demo = teacher
-                    .demonstrate(Action { kind, variant }, who, seed, 0.0)
+                    .demonstrate(Action { kind, variant }, &who, seed, 0.0)
                     .with_context(|| format!("demonstrating {kind:?} v{variant}"))?;
                 for (i, f) in demo.frames.iter().enumerate() {
                     let Some(t) = out.tick()? else { return Ok(()) };
