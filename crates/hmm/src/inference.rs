@@ -35,18 +35,16 @@ impl ViterbiPath {
 #[derive(Debug, Default, Clone)]
 pub struct Workspace {
     pub(crate) log_b: Vec<f64>,
-    pub(crate) b: Vec<f64>,
-    pub(crate) shift: Vec<f64>,
+    /// ln α and ln β of the log-space passes (scoring, Viterbi, the E-step fallback).
     pub(crate) alpha: Vec<f64>,
     pub(crate) beta: Vec<f64>,
-    pub(crate) scale: Vec<f64>,
     pub(crate) back: Vec<u32>,
     pub(crate) scratch: Vec<f64>,
-    pub(crate) w: Vec<f64>,
-    /// The sequence transposed to dimension-major (D×T), and per-frame scratch rows, for
-    /// the vectorised emission pass.
+    /// Buffers of the scaled E-step, and its ξ sums on the three diagonals.
+    pub(crate) fb: crate::scaled::Buffers,
+    pub(crate) xi: Vec<f64>,
+    /// The sequence transposed to dimension-major (D×T), for the M-step sums.
     pub(crate) cols: Vec<f64>,
-    pub(crate) acc: Vec<f64>,
     /// γ, state-major (N×T).
     pub(crate) gamma: Vec<f64>,
 }
@@ -101,67 +99,30 @@ impl Hmm {
         Ok(())
     }
 
-    /// Fills `ws.log_b[t·N + j]` = ln b_j(x_t).
-    ///
-    /// Works state by state over a dimension-major copy of the sequence, so that the inner
-    /// loops run over contiguous frames and vectorise (4 frames per AVX2 instruction).
+    /// Fills `ws.log_b[t·N + j]` = ln b_j(x_t) (see [`crate::emission`] for the layout).
     pub(crate) fn emissions(&self, seq: &Sequence, ws: &mut Workspace) {
         let n = self.n_states();
+        let t_len = seq.len();
+        ws.prepare(t_len, n, self.dim);
+        crate::emission::emissions(
+            &self.states,
+            seq.as_flat(),
+            self.dim,
+            &mut ws.log_b[..t_len * n],
+        );
+    }
+
+    /// Fills `ws.cols` with the sequence transposed to dimension-major (D×T), the layout of
+    /// the M-step sums.
+    fn transpose_into_cols(&self, seq: &Sequence, ws: &mut Workspace) {
         let d = self.dim;
         let t_len = seq.len();
-        ws.prepare(t_len, n, d);
         if ws.cols.len() < d * t_len {
             ws.cols.resize(d * t_len, 0.0);
         }
-        if ws.acc.len() < 2 * t_len {
-            ws.acc.resize(2 * t_len, 0.0);
-        }
-        let Workspace {
-            log_b, cols, acc, ..
-        } = ws;
         for (t, x) in seq.frames().enumerate() {
             for (j, v) in x.iter().enumerate() {
-                cols[j * t_len + t] = *v;
-            }
-        }
-        let (maha, z) = acc[..2 * t_len].split_at_mut(t_len);
-        for (k, g) in self.states.iter().enumerate() {
-            maha.iter_mut().for_each(|v| *v = 0.0);
-            let inv = g.inv_chol_packed();
-            // z_i = (L⁻¹ x)_i − (L⁻¹ μ)_i: the shift is precomputed, so the frames are read
-            // straight from the dimension-major copy with no per-state difference pass.
-            let shift = g.whitened_mean();
-            match g.kind() {
-                crate::CovarianceType::Full => {
-                    let mut row = 0;
-                    for i in 0..d {
-                        let c = shift[i];
-                        z.iter_mut().for_each(|v| *v = -c);
-                        for j in 0..=i {
-                            let p = inv[row + j];
-                            for (zv, xv) in z.iter_mut().zip(&cols[j * t_len..(j + 1) * t_len]) {
-                                *zv += p * xv;
-                            }
-                        }
-                        for (m, zv) in maha.iter_mut().zip(z.iter()) {
-                            *m += zv * zv;
-                        }
-                        row += i + 1;
-                    }
-                }
-                crate::CovarianceType::Diagonal => {
-                    for i in 0..d {
-                        let (p, c) = (inv[i], shift[i]);
-                        for (m, xv) in maha.iter_mut().zip(&cols[i * t_len..(i + 1) * t_len]) {
-                            let zv = p * xv - c;
-                            *m += zv * zv;
-                        }
-                    }
-                }
-            }
-            let ln = g.log_norm();
-            for (t, m) in maha.iter().enumerate() {
-                log_b[t * n + k] = ln - 0.5 * m;
+                ws.cols[j * t_len + t] = *v;
             }
         }
     }
@@ -326,6 +287,7 @@ impl Hmm {
         gamma_out: Option<&mut Vec<f64>>,
     ) -> f64 {
         self.emissions(seq, ws);
+        self.transpose_into_cols(seq, ws);
         match self.e_step_scaled(seq, ws, stats) {
             Some(ll) => {
                 if let Some(g) = gamma_out {
@@ -344,12 +306,9 @@ impl Hmm {
         }
     }
 
-    /// Scaled forward-backward on emissions shifted by their per-frame maximum. Returns
-    /// `None` (and leaves `stats` untouched) if any normaliser underflows or overflows.
-    ///
-    /// Left-to-right transitions live on three diagonals (stay i→i, next i→i+1, skip
-    /// i→i+2), so every recursion is written over those diagonals: no inner loop over
-    /// predecessors, no forbidden entry ever touched.
+    /// Scaled forward-backward on emissions shifted by their per-frame maximum (see
+    /// [`crate::scaled`]). Returns `None` (and leaves `stats` untouched) if any normaliser
+    /// underflows or overflows.
     fn e_step_scaled(
         &self,
         seq: &Sequence,
@@ -359,135 +318,29 @@ impl Hmm {
         let n = self.n_states();
         let t_len = seq.len();
         let tn = t_len * n;
-        for v in [&mut ws.b, &mut ws.beta] {
-            if v.len() < tn {
-                v.resize(tn, 0.0);
-            }
+        if ws.gamma.len() < tn {
+            ws.gamma.resize(tn, 0.0);
         }
-        for v in [&mut ws.shift, &mut ws.scale] {
-            if v.len() < t_len {
-                v.resize(t_len, 0.0);
-            }
+        if ws.xi.len() < 3 * (n + 2) {
+            ws.xi.resize(3 * (n + 2), 0.0);
         }
-        if ws.w.len() < n + 2 {
-            ws.w.resize(n + 2, 0.0);
-        }
-        let diag = |k: usize| -> Vec<f64> {
-            (0..n + 2)
-                .map(|i| {
-                    if i + k < n {
-                        self.trans[i * n + i + k]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect()
-        };
-        let (stay, next, skip) = (diag(0), diag(1), diag(2));
+        let skip = self.config.topology == crate::Topology::LeftToRightSkip;
         let Workspace {
             log_b,
-            b,
-            shift,
-            alpha,
-            beta,
-            scale,
-            w,
+            fb,
             gamma,
+            xi,
             cols,
             ..
         } = ws;
-        for t in 0..t_len {
-            let row = &log_b[t * n..(t + 1) * n];
-            let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            shift[t] = m;
-            for (o, l) in b[t * n..(t + 1) * n].iter_mut().zip(row) {
-                *o = (l - m).exp();
-            }
-        }
-        // Forward, normalised per frame: α̂_t = α_t / Π c.
-        alpha[0] = b[0];
-        alpha[1..n].iter_mut().for_each(|a| *a = 0.0);
-        let mut ll = 0.0;
-        for t in 0..t_len {
-            if t > 0 {
-                let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
-                let bt = &b[t * n..(t + 1) * n];
-                cur[0] = prev[0] * stay[0] * bt[0];
-                if n > 1 {
-                    cur[1] = (prev[1] * stay[1] + prev[0] * next[0]) * bt[1];
-                }
-                for j in 2..n {
-                    cur[j] =
-                        (prev[j] * stay[j] + prev[j - 1] * next[j - 1] + prev[j - 2] * skip[j - 2])
-                            * bt[j];
-                }
-            }
-            let cur = &mut alpha[t * n..(t + 1) * n];
-            let c: f64 = cur.iter().sum();
-            if !(c > 1e-290 && c.is_finite()) {
-                return None;
-            }
-            let inv = 1.0 / c;
-            cur.iter_mut().for_each(|a| *a *= inv);
-            scale[t] = c;
-            ll += c.ln() + shift[t];
-        }
-        // Backward with the same scales; w = b_{t+1} ⊙ β̂_{t+1}, zero-padded past N.
-        beta[(t_len - 1) * n..tn].iter_mut().for_each(|v| *v = 1.0);
-        for t in (0..t_len - 1).rev() {
-            let (cur, nb) = beta[t * n..(t + 2) * n].split_at_mut(n);
-            let bn = &b[(t + 1) * n..(t + 2) * n];
-            for j in 0..n {
-                w[j] = bn[j] * nb[j];
-            }
-            let inv = 1.0 / scale[t + 1];
-            for i in 0..n {
-                cur[i] = (stay[i] * w[i] + next[i] * w[i + 1] + skip[i] * w[i + 2]) * inv;
-            }
-        }
-        if !beta[..tn].iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        // Expected counts, gathered locally so that a fallback leaves `stats` untouched.
-        // γ_t(i) = α̂_t(i) β̂_t(i) / Σ_i α̂_t(i) β̂_t(i), stored state-major;
-        // ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}, summed on the diagonals.
-        if gamma.len() < tn {
-            gamma.resize(tn, 0.0);
-        }
-        let mut xi = [stay.clone(), next.clone(), skip.clone()];
-        xi.iter_mut()
-            .for_each(|v| v.iter_mut().for_each(|x| *x = 0.0));
-        for t in 0..t_len {
-            let a_row = &alpha[t * n..(t + 1) * n];
-            let b_row = &beta[t * n..(t + 1) * n];
-            let z: f64 = a_row.iter().zip(b_row).map(|(a, b)| a * b).sum();
-            if !(z > 1e-290 && z.is_finite()) {
-                return None;
-            }
-            let inv = 1.0 / z;
-            for i in 0..n {
-                gamma[i * t_len + t] = a_row[i] * b_row[i] * inv;
-            }
-            if t + 1 < t_len {
-                let bn = &b[(t + 1) * n..(t + 2) * n];
-                let nb = &beta[(t + 1) * n..(t + 2) * n];
-                for j in 0..n {
-                    w[j] = bn[j] * nb[j];
-                }
-                let inv_c = 1.0 / scale[t + 1];
-                for i in 0..n {
-                    let ai = a_row[i] * inv_c;
-                    xi[0][i] += ai * stay[i] * w[i];
-                    xi[1][i] += ai * next[i] * w[i + 1];
-                    xi[2][i] += ai * skip[i] * w[i + 2];
-                }
-            }
-        }
-        for i in 0..n {
-            for (k, x) in xi.iter().enumerate() {
-                if i + k < n {
-                    stats.trans[i * n + i + k] += x[i];
-                }
+        let counts = crate::scaled::Counts {
+            gamma: &mut gamma[..tn],
+            xi: &mut xi[..],
+        };
+        let ll = crate::scaled::forward_backward(&log_b[..tn], &self.trans, n, skip, fb, counts)?;
+        for (k, x) in xi.chunks_exact(n + 2).take(3).enumerate() {
+            for i in 0..n - k.min(n) {
+                stats.trans[i * n + i + k] += x[i];
             }
         }
         stats.accumulate(&gamma[..tn], &cols[..self.dim * t_len], t_len);

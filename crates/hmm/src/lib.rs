@@ -55,6 +55,7 @@
 
 mod config;
 pub mod dataset;
+mod emission;
 mod error;
 mod gaussian;
 mod gesture_db;
@@ -62,6 +63,7 @@ mod inference;
 mod model;
 mod online;
 mod replay;
+mod scaled;
 mod sequence;
 mod train;
 

@@ -1,0 +1,251 @@
+//! The scaled forward-backward recursion of the E-step (Rabiner's scaling, on emissions
+//! shifted by their per-frame maximum), specialised for left-to-right models.
+//!
+//! A left-to-right transition matrix lives on three diagonals (stay i→i, next i→i+1,
+//! skip i→i+2), so each recursion step is a few multiply-adds per state with no loop over
+//! predecessors. With N ≈ 10 such a step is short, and loop overhead and bounds checks
+//! dominate unless the state count is known at compile time: [`forward_backward`]
+//! dispatches N ≤ 12 to copies with N a constant ([`Fixed`]) and everything else to one
+//! run-time copy ([`Dynamic`]), all from the same source. Topologies without the skip get
+//! their own copies that leave the skip term out; it is exactly +0 there (a finite,
+//! non-negative value times a zero probability), so the sums are bit-identical.
+
+/// A state count, either a compile-time constant or a run-time value.
+trait Width: Copy {
+    fn n(self) -> usize;
+}
+
+#[derive(Clone, Copy)]
+struct Fixed<const N: usize>;
+
+impl<const N: usize> Width for Fixed<N> {
+    #[inline(always)]
+    fn n(self) -> usize {
+        N
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Dynamic(usize);
+
+impl Width for Dynamic {
+    #[inline(always)]
+    fn n(self) -> usize {
+        self.0
+    }
+}
+
+/// Caller-owned buffers of [`forward_backward`]; all grow on demand and are reused.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct Buffers {
+    /// b_t(j) / max_j b_t(j), T×N.
+    pub(crate) b: Vec<f64>,
+    /// ln max_j b_t(j).
+    pub(crate) shift: Vec<f64>,
+    /// α̂ (T×N), normalised per frame.
+    pub(crate) alpha: Vec<f64>,
+    /// β̂ (T×N), with the forward scales.
+    pub(crate) beta: Vec<f64>,
+    /// c_t, the forward normalisers.
+    pub(crate) scale: Vec<f64>,
+    /// w_t = b_t ⊙ β̂_t, T rows of N + 2 (two zeros of padding for the diagonals), shared
+    /// by the backward pass and the ξ sums.
+    w: Vec<f64>,
+    /// The three diagonals of the transition matrix, N + 2 each, zero-padded.
+    diag: Vec<f64>,
+}
+
+/// Expected counts of one sequence.
+pub(crate) struct Counts<'a> {
+    /// γ, state-major (N×T).
+    pub(crate) gamma: &'a mut [f64],
+    /// Σ_t ξ_t(i, i+k) for k = 0, 1, 2: three rows of N + 2.
+    pub(crate) xi: &'a mut [f64],
+}
+
+/// Runs the scaled recursion over `log_b` (T×N) with the row-major N×N `trans` and fills
+/// `counts`; returns ln P(O), or `None` if a normaliser underflows or overflows (the caller
+/// then falls back to log space; `counts` may be partly written).
+pub(crate) fn forward_backward(
+    log_b: &[f64],
+    trans: &[f64],
+    n: usize,
+    skip: bool,
+    buf: &mut Buffers,
+    counts: Counts<'_>,
+) -> Option<f64> {
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match (n, skip) {
+                $(($k, false) => return run::<_, false>(Fixed::<$k>, log_b, trans, buf, counts),)*
+                $(($k, true) => return run::<_, true>(Fixed::<$k>, log_b, trans, buf, counts),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
+    if skip {
+        run::<_, true>(Dynamic(n), log_b, trans, buf, counts)
+    } else {
+        run::<_, false>(Dynamic(n), log_b, trans, buf, counts)
+    }
+}
+
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+#[inline(always)]
+fn run<W: Width, const SKIP: bool>(
+    width: W,
+    log_b: &[f64],
+    trans: &[f64],
+    buf: &mut Buffers,
+    counts: Counts<'_>,
+) -> Option<f64> {
+    let n = width.n();
+    let np = n + 2;
+    let t_len = log_b.len() / n;
+    let tn = t_len * n;
+    grow(&mut buf.b, tn);
+    grow(&mut buf.alpha, tn);
+    grow(&mut buf.beta, tn);
+    grow(&mut buf.shift, t_len);
+    grow(&mut buf.scale, t_len);
+    grow(&mut buf.w, t_len * np);
+    grow(&mut buf.diag, 3 * np);
+    let Buffers {
+        b,
+        shift,
+        alpha,
+        beta,
+        scale,
+        w,
+        diag,
+    } = buf;
+    let (b, alpha, beta) = (&mut b[..tn], &mut alpha[..tn], &mut beta[..tn]);
+    let (shift, scale, w) = (
+        &mut shift[..t_len],
+        &mut scale[..t_len],
+        &mut w[..t_len * np],
+    );
+    for (k, d) in diag.chunks_exact_mut(np).take(3).enumerate() {
+        for (i, v) in d.iter_mut().enumerate() {
+            *v = if i + k < n { trans[i * n + i + k] } else { 0.0 };
+        }
+    }
+    let (stay, rest) = diag.split_at(np);
+    let (next, skip) = rest.split_at(np);
+    let (stay, next, skip) = (&stay[..np], &next[..np], &skip[..np]);
+
+    for ((row, out), m) in log_b
+        .chunks_exact(n)
+        .zip(b.chunks_exact_mut(n))
+        .zip(shift.iter_mut())
+    {
+        let mx = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        *m = mx;
+        for (o, l) in out.iter_mut().zip(row) {
+            *o = (l - mx).exp();
+        }
+    }
+
+    // Forward, normalised per frame: α̂_t = α_t / Π c.
+    alpha[0] = b[0];
+    alpha[1..n].iter_mut().for_each(|a| *a = 0.0);
+    let mut ll = 0.0;
+    for t in 0..t_len {
+        if t > 0 {
+            let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
+            let (prev, cur) = (&prev[..n], &mut cur[..n]);
+            let bt = &b[t * n..(t + 1) * n];
+            cur[0] = prev[0] * stay[0] * bt[0];
+            if n > 1 {
+                cur[1] = (prev[1] * stay[1] + prev[0] * next[0]) * bt[1];
+            }
+            for j in 2..n {
+                let s = prev[j] * stay[j] + prev[j - 1] * next[j - 1];
+                let s = if SKIP {
+                    s + prev[j - 2] * skip[j - 2]
+                } else {
+                    s
+                };
+                cur[j] = s * bt[j];
+            }
+        }
+        let cur = &mut alpha[t * n..(t + 1) * n];
+        let c: f64 = cur.iter().sum();
+        if !(c > 1e-290 && c.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / c;
+        cur.iter_mut().for_each(|a| *a *= inv);
+        scale[t] = c;
+        ll += c.ln() + shift[t];
+    }
+
+    // Backward with the same scales; w_{t+1} = b_{t+1} ⊙ β̂_{t+1}, kept for the ξ sums.
+    beta[tn - n..].iter_mut().for_each(|v| *v = 1.0);
+    let mut finite = true;
+    for t in (0..t_len - 1).rev() {
+        let (cur, nb) = beta[t * n..(t + 2) * n].split_at_mut(n);
+        let (cur, nb) = (&mut cur[..n], &nb[..n]);
+        let bn = &b[(t + 1) * n..(t + 2) * n];
+        let wn = &mut w[(t + 1) * np..(t + 2) * np];
+        for j in 0..n {
+            wn[j] = bn[j] * nb[j];
+        }
+        wn[n] = 0.0;
+        wn[n + 1] = 0.0;
+        let wn = &wn[..np];
+        let inv = 1.0 / scale[t + 1];
+        for i in 0..n {
+            let s = stay[i] * wn[i] + next[i] * wn[i + 1];
+            let s = if SKIP { s + skip[i] * wn[i + 2] } else { s };
+            let v = s * inv;
+            finite &= v.is_finite();
+            cur[i] = v;
+        }
+    }
+    if !finite {
+        return None;
+    }
+
+    // γ_t(i) = α̂_t(i) β̂_t(i) / Σ_i α̂_t(i) β̂_t(i), stored state-major;
+    // ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}, summed on the diagonals.
+    let gamma = &mut counts.gamma[..tn];
+    let (x0, rest) = counts.xi.split_at_mut(np);
+    let (x1, x2) = rest.split_at_mut(np);
+    let (x0, x1, x2) = (&mut x0[..n], &mut x1[..n], &mut x2[..n]);
+    x0.iter_mut()
+        .chain(x1.iter_mut())
+        .chain(x2.iter_mut())
+        .for_each(|v| *v = 0.0);
+    for t in 0..t_len {
+        let a_row = &alpha[t * n..(t + 1) * n];
+        let b_row = &beta[t * n..(t + 1) * n];
+        let z: f64 = a_row.iter().zip(b_row).map(|(a, b)| a * b).sum();
+        if !(z > 1e-290 && z.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / z;
+        for i in 0..n {
+            gamma[i * t_len + t] = a_row[i] * b_row[i] * inv;
+        }
+        if t + 1 < t_len {
+            let wn = &w[(t + 1) * np..(t + 2) * np];
+            let inv_c = 1.0 / scale[t + 1];
+            for i in 0..n {
+                let ai = a_row[i] * inv_c;
+                x0[i] += ai * stay[i] * wn[i];
+                x1[i] += ai * next[i] * wn[i + 1];
+                if SKIP {
+                    x2[i] += ai * skip[i] * wn[i + 2];
+                }
+            }
+        }
+    }
+    Some(ll)
+}
