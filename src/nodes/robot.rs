@@ -2,8 +2,9 @@
 //! one 1/120 s frame per robot command — tick k only on the learner's command for tick k, so
 //! robot and learner run in lockstep at any speed — and publishes the measured world (the box
 //! in O_r, the link poses) after each step. A command with [`COMMAND_RESET_WORLD`] puts the
-//! robot at rest and the box back at its start, and that reset is published as an event
-//! (DESIGN.md "Resetting the world").
+//! robot at rest and the box back at its start — as imprecisely as the scene's
+//! `reset_noise` says a human does it (footnote 4), seeded — and that reset is published as
+//! an event with the box where it landed (DESIGN.md "Resetting the world").
 
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
@@ -53,6 +54,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     // Tick 0 is the initial world; commands start at tick 1.
     let mut next = 1u64;
     let mut unknown = 0u64;
+    let mut resets_done = 0u64;
     ctx.wait_loop(&[&commands], Duration::from_millis(100), |_| {
         commands.drain(|c| {
             if c.header.sequence >= next {
@@ -63,7 +65,14 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
             // The world is measured at the tick the command is for.
             let t = c.header.capture_time_ns;
             if c.flags & COMMAND_RESET_WORLD != 0 {
-                if let Err(e) = world.reset() {
+                // The human puts the box back, as precisely as the scene says: seeded by the
+                // run and the reset's number, so a replay puts it back the same way.
+                resets_done += 1;
+                let seed = run
+                    .seed
+                    .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                    .wrapping_add(resets_done);
+                if let Err(e) = world.reset_imprecise(seed) {
                     return Err(pipeline::Error::NodeFailed {
                         node: "robot".into(),
                         detail: format!("resetting the world: {e}"),

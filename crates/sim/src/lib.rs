@@ -76,8 +76,8 @@ pub use playback::{
     PlaybackResult, bin_means, play_action,
 };
 pub use scene::{
-    BoxSpec, ClawSpec, MotorSpec, PhysicsSpec, Placement, Scene, StationSpec, TableSpec,
-    TeacherSpec,
+    BoxSpec, ClawSpec, MotorSpec, PhysicsSpec, Placement, ResetNoise, Scene, StationSpec,
+    TableSpec, TeacherSpec,
 };
 pub use teacher::{
     Action, ActionKind, Demonstration, Instructor, InstructorBuilder, MocapFrame, Teacher, VARIANTS,

@@ -275,8 +275,13 @@ impl BoxBody {
     }
 
     pub(crate) fn reset(&self, world: &mut PhysicsWorld) {
+        self.place(world, &self.start);
+    }
+
+    /// Put the box at `pose`, at rest.
+    pub(crate) fn place(&self, world: &mut PhysicsWorld, pose: &Isometry3<f64>) {
         if let Some(rb) = world.bodies.get_mut(self.handle) {
-            rb.set_position(pose_to_parry(&self.start), true);
+            rb.set_position(pose_to_parry(pose), true);
             rb.set_linvel(Vector::ZERO, true);
             rb.set_angvel(Vector::ZERO, true);
             rb.reset_forces(true);

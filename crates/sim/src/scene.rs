@@ -108,6 +108,22 @@ pub struct StationSpec {
     /// The box's start: `xyz[0..2]` on the table (base frame), `xyz[2]` is ignored and
     /// recomputed so that the box rests on the table top.
     pub box_start: Placement,
+    /// How imprecisely a human puts the box back between attempts (the paper's footnote 4);
+    /// absent: put back exactly. Used by [`crate::World::reset_imprecise`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reset_noise: Option<ResetNoise>,
+}
+
+/// The spread of a hand-made reset: the box lands displaced from its start by a Gaussian
+/// offset in the table plane and in yaw, each cut at 2.5 σ (a human does not put it back
+/// 10 cm off).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResetNoise {
+    /// Standard deviation of the X and Y offsets, m.
+    pub position_sigma_m: f64,
+    /// Standard deviation of the yaw offset, degrees.
+    pub yaw_sigma_deg: f64,
 }
 
 /// The teacher's claw-like hand: a palm plate with a fixed finger pad on the inner side and
@@ -231,6 +247,16 @@ impl Check<'_> {
         self.range(&format!("{p}.table.friction"), s.table.friction, 0.0, 5.0)?;
         self.finite(&format!("{p}.box_start.xyz"), &s.box_start.xyz)?;
         self.finite(&format!("{p}.box_start.yaw"), &[s.box_start.yaw])?;
+        if let Some(n) = &s.reset_noise {
+            let e = format!("{p}.reset_noise");
+            self.range(
+                &format!("{e}.position_sigma_m"),
+                n.position_sigma_m,
+                0.0,
+                0.05,
+            )?;
+            self.range(&format!("{e}.yaw_sigma_deg"), n.yaw_sigma_deg, 0.0, 30.0)?;
+        }
         // The box's footprint must lie on the table top.
         let (c, h) = (s.box_start.yaw.cos().abs(), s.box_start.yaw.sin().abs());
         let half = [

@@ -48,7 +48,9 @@ use crate::physics::{Station, body_groups};
 use crate::scene::{ClawSpec, Scene};
 
 /// The scripted actions (paper Fig. 3a pushes, §IV-B lifts).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum ActionKind {
     /// Push the box away from the body (right hand).
     PushForward,

@@ -213,6 +213,61 @@ impl World {
         Ok(())
     }
 
+    /// Start over as [`World::reset`] does, with the box put back the way a human does it
+    /// (the paper's footnote 4): displaced from its start by the scene's
+    /// [`crate::ResetNoise`] — Gaussian X and Y offsets and a yaw offset, each cut at
+    /// 2.5 σ — drawn from `seed`, at rest on the table. Without `reset_noise` in the scene it
+    /// is [`World::reset`]. Returns the offset `[dx m, dy m, dyaw rad]` in the robot's base
+    /// frame.
+    ///
+    /// # Errors
+    /// As [`World::reset`].
+    pub fn reset_imprecise(&mut self, seed: u64) -> Result<[f64; 3]> {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let Some(noise) = self.scene.robot.reset_noise else {
+            self.reset()?;
+            return Ok([0.0; 3]);
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut draw = |sigma: f64| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            sigma * z.clamp(-2.5, 2.5)
+        };
+        let offset = [
+            draw(noise.position_sigma_m),
+            draw(noise.position_sigma_m),
+            draw(noise.yaw_sigma_deg.to_radians()),
+        ];
+        self.reset_with_offset(offset)?;
+        Ok(offset)
+    }
+
+    /// Start over as [`World::reset`] does, with the box at rest displaced from its start by
+    /// `[dx m, dy m, dyaw rad]` in the robot's base frame (the table plane).
+    ///
+    /// # Errors
+    /// As [`World::reset`]; [`Error::Config`] if the offset is not finite.
+    pub fn reset_with_offset(&mut self, offset: [f64; 3]) -> Result<()> {
+        if offset.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Config {
+                field: "box offset",
+                reason: format!("must be finite, got {offset:?}"),
+            });
+        }
+        self.reset()?;
+        let base = self.station.base;
+        let local = base.inverse() * self.station.boxb.start;
+        let moved = Isometry3::new(
+            local.translation.vector + Vector3::new(offset[0], offset[1], 0.0),
+            Vector3::new(0.0, 0.0, offset[2]),
+        ) * local.rotation;
+        self.station
+            .boxb
+            .place(&mut self.station.world, &(base * moved));
+        Ok(())
+    }
+
     /// Move the robot to `q` at rest instantly (clamped to the limits), set-point = `q`.
     /// For tests and scenario set-up; normal motion goes through [`World::command`].
     ///
@@ -315,6 +370,59 @@ mod tests {
         let scene = Scene::from_file(crate::scene::tests::lab_path()).unwrap();
         let model = RobotModel::from_urdf_file(scene.urdf_path()).unwrap();
         (scene, model)
+    }
+
+    #[test]
+    fn an_imprecise_reset_is_seeded_bounded_and_leaves_the_box_resting_on_the_table() {
+        let (mut scene, model) = lab();
+        scene.robot.reset_noise = None;
+        let mut exact = World::new(&scene, &model).unwrap();
+        assert_eq!(exact.reset_imprecise(7).unwrap(), [0.0; 3]);
+        let d = exact.box_pose().translation.vector - exact.box_start().translation.vector;
+        assert!(d.norm() < 1e-6, "put back exactly (to f32): {d:?}");
+
+        scene.robot.reset_noise = Some(crate::ResetNoise {
+            position_sigma_m: 0.01,
+            yaw_sigma_deg: 4.0,
+        });
+        let mut world = World::new(&scene, &model).unwrap();
+        let mut offsets = Vec::new();
+        for seed in 0..40 {
+            let o = world.reset_imprecise(seed).unwrap();
+            assert!(
+                o[0].abs() <= 0.025 + 1e-12 && o[1].abs() <= 0.025 + 1e-12,
+                "{o:?}"
+            );
+            assert!(o[2].abs() <= 10f64.to_radians() + 1e-12, "{o:?}");
+            // The box is where the offset says, in the robot's base frame.
+            let base = world.station.base;
+            let local = base.inverse() * world.box_pose();
+            let start = base.inverse() * world.box_start();
+            let d = local.translation.vector - start.translation.vector;
+            assert!(
+                (d.x - o[0]).abs() < 1e-6 && (d.y - o[1]).abs() < 1e-6,
+                "{d:?} {o:?}"
+            );
+            assert!(d.z.abs() < 1e-6, "the box stays at table height: {d:?}");
+            offsets.push(o);
+        }
+        // Seeded: the same seed puts it back the same way; different seeds differ.
+        assert_eq!(world.reset_imprecise(3).unwrap(), offsets[3]);
+        assert_ne!(offsets[3], offsets[4]);
+        // The spread is the configured one (40 draws: within a factor of 2).
+        let sd = (offsets.iter().map(|o| o[0] * o[0]).sum::<f64>() / 40.0).sqrt();
+        assert!((0.005..0.02).contains(&sd), "X offset s.d. {sd}");
+        // At rest on the table: a second of physics barely moves it.
+        world.reset_imprecise(5).unwrap();
+        let before = world.box_pose();
+        for _ in 0..120 {
+            world.step();
+        }
+        let after = world.box_pose();
+        assert!(
+            (after.translation.vector - before.translation.vector).norm() < 0.003,
+            "{before:?} -> {after:?}"
+        );
     }
 
     /// The lab with the table and box moved out of the arms' way.
