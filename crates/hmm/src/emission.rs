@@ -17,8 +17,8 @@
 //!   result is therefore bit-identical whichever instruction set [`emissions`] dispatches to
 //!   at run time, and identical to the earlier state-by-state implementation.
 //!
-//! The dispatch picks AVX-512F or AVX when the running CPU has them; nothing needs
-//! `-C target-cpu` at build time.
+//! [`crate::simd::multiversion!`] picks AVX-512F or AVX when the running CPU has them;
+//! nothing needs `-C target-cpu` at build time.
 
 use crate::{CovarianceType, Gaussian};
 
@@ -27,39 +27,14 @@ pub(crate) const LANES: usize = 8;
 
 type Block = [f64; LANES];
 
-/// Fills `log_b[t·N + k]` = ln b_k(x_t) for the `t_len` frames of `data` (frame-major,
-/// `d` values per frame).
-pub(crate) fn emissions(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { emissions_avx512(states, data, d, log_b) };
-            return;
-        }
-        if std::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (checked just above).
-            unsafe { emissions_avx(states, data, d, log_b) };
-            return;
-        }
-    }
-    emissions_portable(states, data, d, log_b);
-}
+crate::simd::multiversion!(
+    /// Fills `log_b[t·N + k]` = ln b_k(x_t) for the frames of `data` (frame-major, `d`
+    /// values per frame).
+    pub(crate) fn emissions(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64])
+        => emissions_portable
+);
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn emissions_avx512(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64]) {
-    emissions_portable(states, data, d, log_b);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn emissions_avx(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64]) {
-    emissions_portable(states, data, d, log_b);
-}
-
-/// The kernel, written once; inlined into each instruction-set wrapper so that it is
-/// compiled for that instruction set. Dimensions up to 12 get a copy with D known at
+/// The kernel, written once; inlined into each instruction-set copy of [`emissions`]. Dimensions up to 12 get a copy with D known at
 /// compile time (fully unrolled triangle, block held in registers).
 #[inline(always)]
 fn emissions_portable(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64]) {
@@ -137,26 +112,9 @@ fn store(out: &mut [f64], n: usize, k: usize, log_norm: f64, m: &Block) {
     }
 }
 
-/// Expands `$body` once for every index 0..12, each time with `$i` a `const usize`. With
-/// D a const generic, `if $i < D` folds away at compile time, so the triangle below is
-/// unrolled completely into straight-line scalar code (the compiler's own unroller stops
-/// short of a 45-step triangle).
-macro_rules! unroll12 {
-    ($i:ident, $body:block) => {{
-        unroll12!(@ $i, $body, 0 1 2 3 4 5 6 7 8 9 10 11)
-    }};
-    (@ $i:ident, $body:block, $($v:literal)*) => {{
-        $({
-            #[allow(non_upper_case_globals)]
-            const $i: usize = $v;
-            $body
-        })*
-    }};
-}
-
 /// ‖L⁻¹x − L⁻¹μ‖² per lane, L⁻¹ packed row by row (D ≤ 12).
 ///
-/// The loop over lanes is the only loop left after [`unroll12!`]: its body is the whole
+/// The loop over lanes is the only loop left after [`crate::simd::unroll12!`]: its body is the whole
 /// unrolled triangle with every z_i in a register, and the loop vectoriser turns it into
 /// one vector instruction per scalar step (the lanes are contiguous in `x` and `maha`).
 /// The triangle is walked column by column (z_i += (L⁻¹)_ij x_j for all i ≥ j, j
@@ -171,15 +129,15 @@ fn maha_full<const D: usize>(inv: &[f64], shift: &[f64], x: &[Block; D]) -> Bloc
     let mut maha = [0.0; LANES];
     for l in 0..LANES {
         let mut z = [0.0; D];
-        unroll12!(I, {
+        crate::simd::unroll12!(I, {
             if I < D {
                 z[I] = -shift[I];
             }
         });
-        unroll12!(J, {
+        crate::simd::unroll12!(J, {
             if J < D {
                 let xj = x[J][l];
-                unroll12!(I, {
+                crate::simd::unroll12!(I, {
                     if J <= I && I < D {
                         z[I] += inv[I * (I + 1) / 2 + J] * xj;
                     }
@@ -187,7 +145,7 @@ fn maha_full<const D: usize>(inv: &[f64], shift: &[f64], x: &[Block; D]) -> Bloc
             }
         });
         let mut m = 0.0;
-        unroll12!(I, {
+        crate::simd::unroll12!(I, {
             if I < D {
                 m += z[I] * z[I];
             }

@@ -65,6 +65,7 @@ mod online;
 mod replay;
 mod scaled;
 mod sequence;
+mod simd;
 mod train;
 
 pub use config::{CovarianceFloor, HmmConfig, HmmConfigBuilder, Topology};
