@@ -9,6 +9,8 @@
 //!   counters of late and lost frames.
 //! - [`record`]: MCAP recording (Foxglove channels, our JSON channels, bit-exact raw channels)
 //!   and a reader that replays the recorded inputs.
+//! - [`ready`]: the readiness handshake (a supervisor starts the source only once every
+//!   consumer's ports exist).
 //! - [`latency`]: latency statistics against the 8.33 ms frame budget.
 //!
 //! ```
@@ -34,6 +36,7 @@ pub mod latency;
 pub mod messages;
 pub mod node;
 pub mod pacing;
+pub mod ready;
 pub mod record;
 pub mod transport;
 mod wire;
@@ -49,6 +52,7 @@ pub use pacing::{
     FRAME_PERIOD_NS, FRAME_RATE_HZ, Overrun, PaceMode, PaceStats, Pacer, SeqEvent, SequenceTracker,
     SourceStats, Stamper,
 };
+pub use ready::{ReadyPort, ReadySignal, ReadyWatch};
 pub use transport::{
     Bus, BusConfig, CleanupReport, Liveness, NodeContext, NodeInfo, Publisher, StopFlag,
     Subscriber, WaitMode, Wake,

@@ -23,7 +23,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::{
     CallbackProgression, FileName, FilePath, LogLevel, NodeBuilder, NodeName, SemanticString,
-    ServiceName, WaitSetBuilder, ipc,
+    ServiceName, WaitSetBuilder, ZeroCopySend, ipc,
 };
 
 use crate::clock::{Clock, WallClock};
@@ -459,11 +459,22 @@ impl NodeContext {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
     )> {
         let name = self.bus.service_name(M::TOPIC);
+        let service = self.pubsub_service_named::<M>(&name, self.bus.config.max_publishers)?;
+        Ok((name, service))
+    }
+
+    /// Opens (or creates) the publish-subscribe service `name` with the bus's limits, but
+    /// `max_publishers` publishers.
+    pub(crate) fn pubsub_service_named<M: ZeroCopySend + core::fmt::Debug + 'static>(
+        &self,
+        name: &str,
+        max_publishers: usize,
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>>
+    {
         let service_name =
-            ServiceName::new(&name).map_err(|e| Error::ipc("name service", &name, e))?;
+            ServiceName::new(name).map_err(|e| Error::ipc("name service", name, e))?;
         let c = &self.bus.config;
-        let service = self
-            .node
+        self.node
             .service_builder(&service_name)
             .publish_subscribe::<M>()
             .enable_safe_overflow(true)
@@ -471,16 +482,24 @@ impl NodeContext {
             .subscriber_max_borrowed_samples(2)
             .history_size(0)
             .max_subscribers(c.max_subscribers)
-            .max_publishers(c.max_publishers)
+            .max_publishers(max_publishers)
             .max_nodes(c.max_nodes)
             .open_or_create()
-            .map_err(|e| Error::ipc("open publish-subscribe service", &name, e))?;
-        Ok((name, service))
+            .map_err(|e| Error::ipc("open publish-subscribe service", name, e))
     }
 
     fn event_service(
         &self,
         name: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
+        self.event_service_with(name, self.bus.config.max_publishers)
+    }
+
+    /// Opens (or creates) the event service `name` with `max_notifiers` notifiers.
+    pub(crate) fn event_service_with(
+        &self,
+        name: &str,
+        max_notifiers: usize,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
         let service_name =
             ServiceName::new(name).map_err(|e| Error::ipc("name service", name, e))?;
@@ -489,7 +508,7 @@ impl NodeContext {
             .service_builder(&service_name)
             .event()
             .max_listeners(c.max_subscribers)
-            .max_notifiers(c.max_publishers)
+            .max_notifiers(max_notifiers)
             .max_nodes(c.max_nodes)
             .open_or_create()
             .map_err(|e| Error::ipc("open event service", name, e))

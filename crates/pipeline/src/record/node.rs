@@ -141,6 +141,10 @@ pub fn run_recorder(
 ) -> Result<RecordSummary> {
     let subs = Subs::new(ctx)?;
     let mut recorder = McapRecorder::create(path, config)?;
+    // Every subscriber and listener exists and the file is open: a supervisor may start the
+    // source now (the handshake of `crate::ready`). The port lives until the recorder ends.
+    let ready = ctx.ready_port()?;
+    ready.signal()?;
     let (tx, rx) = mpsc::channel::<Vec<AnyMessage>>();
     let backlog = Arc::new(AtomicUsize::new(0));
     let writer_backlog = backlog.clone();
@@ -197,6 +201,7 @@ pub fn run_recorder(
             });
         }
     };
+    drop(ready);
     looped?;
     drained?;
     Ok(RecordSummary {
