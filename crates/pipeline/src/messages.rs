@@ -254,6 +254,12 @@ impl MocapFrame {
 
 /// [`RetargetedPose::flags`] bit: at least one joint was clamped to its limit.
 pub const POSE_CLAMPED: u32 = 1;
+/// [`RetargetedPose::flags`] bit: the frame could not be retargeted (untracked or bad); the
+/// pose repeats the previous one.
+pub const POSE_HELD: u32 = 1 << 1;
+/// [`RetargetedPose::flags`] bits `16 + i`: DOF `i` was clamped (the per-DOF detail of
+/// [`POSE_CLAMPED`]).
+pub const POSE_CLAMPED_DOF_SHIFT: u32 = 16;
 
 wire_struct! {
     /// The teacher's pose mapped onto the robot's joints (service `retargeted`).
@@ -261,12 +267,21 @@ wire_struct! {
     pub struct RetargetedPose {
         /// Header of the mocap frame this pose came from (same source, sequence, capture time).
         pub header: Header,
-        /// Bit 0 ([`POSE_CLAMPED`]): clamped to joint limits.
+        /// Bit 0 ([`POSE_CLAMPED`]): clamped to joint limits; bit 1 ([`POSE_HELD`]): not
+        /// retargeted, previous pose held; bits 16–24 ([`POSE_CLAMPED_DOF_SHIFT`]): which DOF
+        /// were clamped.
         pub flags: u32,
         /// Zero.
         pub reserved: u32,
         /// Joint angles in [`JOINT_NAMES`] order, radians.
         pub joints: [f64; ROBOT_DOF],
+    }
+}
+
+impl RetargetedPose {
+    /// Bit mask of the clamped DOF (bit `i` for DOF `i`), from the flags.
+    pub const fn clamped_dofs(&self) -> u16 {
+        ((self.flags >> POSE_CLAMPED_DOF_SHIFT) & 0x1ff) as u16
     }
 }
 
