@@ -1,14 +1,30 @@
 //! `hoapimit mimic`: the robot's upper body follows a teacher's motion frame by frame
-//! (paper §II, Fig. 2b) — retargeted, clamped to the joint limits, and every target pose
-//! checked for self-collision before it is sent (§II-B).
+//! (paper §II, Fig. 2b) — through the real pipeline of Fig. 1: the BVH file is the mocap
+//! source in mimic mode, the retarget node maps each frame onto the 9 DOF and clamps it, the
+//! learner checks every target with the collision guard (§II-B) and commands the robot node
+//! (the rapier HOAP-2), which holds its pose when a target is refused.
+//!
+//! The trajectory and the summary are read off the pipeline's own topics by a collector node
+//! of this process (its own iceoryx2 ports on the run's prefix): the retargeted poses (with
+//! their clamp flags) and the robot commands (with the guard's blocked flag). Every input
+//! frame must come back as one pose and one command; a missing one is an error, never a gap.
 
+use std::collections::BTreeMap;
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
-use anyhow::{Context, Result};
-use retarget::{Bvh, MappingConfig, RetargetedPose, Retargeter, TeacherFrame, TrajectorySummary};
+use anyhow::{Context, Result, bail};
+use pipeline::messages::{COMMAND_GUARD_BLOCKED, CommandMode, POSE_HELD};
+use pipeline::{FRAME_PERIOD_NS, NodeContext, RetargetedPose, RobotCommand, Subscriber};
+use retarget::{Bvh, MappingConfig};
 use serde::Serialize;
-use sim::{CollisionGuard, LinkId, World};
+use sim::{CollisionGuard, LinkId};
+
+use crate::nodes::{self, Pace, RunConfig, SOURCE_TEACHER, SourceSpec};
+use crate::session::{self, Observer};
 
 /// Arguments of `hoapimit mimic`.
 #[derive(Debug, clap::Args)]
@@ -33,6 +49,15 @@ pub(crate) struct MimicArgs {
     /// Print a machine-readable summary as one JSON object.
     #[arg(long)]
     pub(crate) json: bool,
+    /// Record every service to this MCAP file (Foxglove channels; see `hoapimit session`).
+    #[arg(long)]
+    pub(crate) record: Option<PathBuf>,
+    /// Run every node as a separate `hoapimit node NAME` process instead of a thread.
+    #[arg(long)]
+    pub(crate) processes: bool,
+    /// iceoryx2 service prefix (default: unique to this run).
+    #[arg(long)]
+    pub(crate) prefix: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -51,185 +76,268 @@ struct Summary {
     clamped_per_dof: [usize; 9],
     /// Frames whose pose the collision guard refused (the robot held its previous pose).
     blocked: usize,
+    /// The refused frames with the link pairs the guard finds in collision.
     blocked_frames: Vec<Blocked>,
+    /// Frames the retarget node could not map (it repeated the previous pose).
+    held: usize,
     /// Largest frame-to-frame change of each DOF in the retargeted trajectory, radians.
     max_jump_rad: [f64; 9],
-    /// Largest |measured − commanded| joint angle in the simulator after the first second.
-    max_tracking_error_rad: f64,
+    /// Robot commands the learner sent (one per robot tick until the idle key).
+    commands: usize,
+    /// Messages lost on the way to the learner, per topic (sequence gaps; all 0 expected).
+    lost: BTreeMap<String, u64>,
     wall_s: f64,
     realtime: bool,
+    processes: bool,
+    record: Option<PathBuf>,
 }
 
-/// Everything mimicry produced, for the CLI and for tests.
-pub(crate) struct MimicRun {
-    pub(crate) poses: Vec<RetargetedPose>,
-    pub(crate) blocked: Vec<(u64, Vec<(LinkId, LinkId)>)>,
-    pub(crate) max_tracking_error: f64,
+/// What the collector node read off the pipeline.
+#[derive(Debug, Default)]
+struct Collected {
+    /// The teacher's retargeted poses by sequence.
+    poses: BTreeMap<u64, RetargetedPose>,
+    /// The learner's robot commands by capture time.
+    commands: BTreeMap<u64, RobotCommand>,
+    /// Sequence gaps seen by the collector: (poses, commands).
+    missing: (u64, u64),
 }
 
-/// Follows every frame of `bvh` on the simulated robot. `pace` is called before each frame
-/// with that frame's time offset, so the caller decides between real time and fast.
-pub(crate) fn follow(
-    bvh: &Bvh,
-    mapping: &MappingConfig,
-    world: &mut World,
-    mut pace: impl FnMut(f64),
-    mut row: impl FnMut(&RetargetedPose, bool) -> Result<()>,
-) -> Result<MimicRun> {
-    let mut retargeter = Retargeter::for_skeleton(bvh.skeleton(), mapping)?;
-    let guard = CollisionGuard::new(world.model());
-    let dt_file = bvh.frame_time();
-    let dt_sim = world.frame_dt();
-    let mut sim_time = 0.0;
-    let mut pairs = Vec::new();
-    let mut run = MimicRun {
-        poses: Vec::with_capacity(bvh.num_frames()),
-        blocked: Vec::new(),
-        max_tracking_error: 0.0,
-    };
-    for (k, frame) in bvh.frames().enumerate() {
-        let t = k as f64 * dt_file;
-        pace(t);
-        let pose = retargeter
-            .step(TeacherFrame::Skeleton(frame))
-            .with_context(|| format!("frame {k}"))?;
-        guard.check_into(&pose.q, &mut pairs)?;
-        let blocked = !pairs.is_empty();
-        if blocked {
-            // §II-B: "If a collision is detected, the robot simply remains in its previous state."
-            world.hold();
-            run.blocked.push((pose.frame, pairs.clone()));
-        } else {
-            world.command(&pose.q)?;
-        }
-        // Advance the simulator to the frame's time (file and sim rates may differ).
-        while sim_time < t + dt_file - 1e-9 {
-            world.step();
-            sim_time += dt_sim;
-        }
-        if t >= 1.0 {
-            let measured = world.joint_angles();
-            let commanded = world.commanded();
-            for (m, c) in measured.iter().zip(&commanded) {
-                run.max_tracking_error = run.max_tracking_error.max((m - c).abs());
+/// The collector: subscribes to the retargeted poses and robot commands, says ready, and
+/// keeps everything until it is stopped (after the learner), then drains what is queued.
+fn collector(ctx: &NodeContext, out: &Mutex<Option<Collected>>) -> pipeline::Result<()> {
+    // Queues of the bus's full size (512 samples, 4.3 s at 120 Hz): in fast mode the source
+    // runs at most FLOW_WINDOW ticks ahead of the learner, so they never fill.
+    let n = ctx.bus().config().subscriber_buffer;
+    let poses: Subscriber<RetargetedPose> = ctx.subscriber_with(ctx.bus().config().wait_mode, n)?;
+    let commands: Subscriber<RobotCommand> =
+        ctx.subscriber_with(ctx.bus().config().wait_mode, n)?;
+    nodes::signal_ready(ctx.name()).map_err(|e| nodes::as_pipeline_error(ctx, e))?;
+    let mut got = Collected::default();
+    let drain = |got: &mut Collected| -> pipeline::Result<()> {
+        poses.drain(|p| {
+            if p.header.source_id == SOURCE_TEACHER {
+                got.poses.insert(p.header.sequence, p);
             }
-        }
-        row(&pose, blocked)?;
-        run.poses.push(pose);
-    }
-    Ok(run)
+        })?;
+        commands.drain(|c| {
+            got.commands.insert(c.header.capture_time_ns, c);
+        })?;
+        Ok(())
+    };
+    ctx.wait_loop(&[&poses, &commands], Duration::from_millis(100), |_| {
+        drain(&mut got)?;
+        Ok(ControlFlow::Continue(()))
+    })?;
+    drain(&mut got)?;
+    got.missing = (poses.total_stats().missing, commands.total_stats().missing);
+    *out.lock().unwrap_or_else(|e| e.into_inner()) = Some(got);
+    Ok(())
 }
 
-fn mapping(path: Option<&Path>) -> Result<MappingConfig> {
-    Ok(match path {
-        Some(p) => MappingConfig::from_path(p)?,
-        None => MappingConfig::cmu_cgspeed()?,
-    })
+/// One row of the trajectory: a file frame as the pipeline handled it.
+struct Row {
+    pose: RetargetedPose,
+    blocked: bool,
+}
+
+/// Pairs every file frame with its pose and the command that answered it. The learner's
+/// command for robot tick k carries the latest teacher pose of a tick before k, so the frame
+/// sent at capture time t is answered by the command stamped t + one frame period.
+fn rows(collected: &Collected, frames: usize) -> Result<Vec<Row>> {
+    let (lost_poses, lost_commands) = collected.missing;
+    if lost_poses + lost_commands > 0 {
+        bail!(
+            "the collector lost {lost_poses} retargeted pose(s) and {lost_commands} robot \
+             command(s) (queue overflow)"
+        );
+    }
+    let mut out = Vec::with_capacity(frames);
+    for i in 0..frames as u64 {
+        let Some(pose) = collected.poses.get(&i) else {
+            bail!("frame {i}: no retargeted pose came back from the retarget node");
+        };
+        let t = pose.header.capture_time_ns + FRAME_PERIOD_NS;
+        let Some(cmd) = collected.commands.get(&t) else {
+            bail!("frame {i}: no robot command answered it (expected one stamped {t} ns)");
+        };
+        let blocked = cmd.flags & COMMAND_GUARD_BLOCKED != 0;
+        if !blocked && CommandMode::from_code(cmd.mode) != Some(CommandMode::Mimic) {
+            bail!(
+                "frame {i}: the command for it is mode {} without the guard's flag: the \
+                 learner was not mimicking",
+                cmd.mode
+            );
+        }
+        out.push(Row {
+            pose: *pose,
+            blocked,
+        });
+    }
+    Ok(out)
+}
+
+fn check_mapping(path: Option<&Path>) -> Result<()> {
+    match path {
+        Some(p) => {
+            MappingConfig::from_path(p)
+                .with_context(|| format!("reading mapping {}", p.display()))?;
+        }
+        None => {
+            MappingConfig::cmu_cgspeed()?;
+        }
+    }
+    Ok(())
+}
+
+fn write_csv(path: &Path, rows: &[Row], dt: f64) -> Result<()> {
+    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(f);
+    writeln!(w, "frame,t,q0,q1,q2,q3,q4,q5,q6,q7,q8,clamped,blocked")?;
+    for (k, r) in rows.iter().enumerate() {
+        write!(w, "{k},{:.6}", k as f64 * dt)?;
+        for q in r.pose.joints {
+            write!(w, ",{q:.9}")?;
+        }
+        writeln!(w, ",{},{}", r.pose.clamped_dofs(), u8::from(r.blocked))?;
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 /// Runs the command.
 pub(crate) fn run(args: &MimicArgs) -> Result<()> {
+    // Read up front so that a bad file is named before any node starts.
     let bvh = Bvh::from_path(&args.bvh)?;
-    let mapping = mapping(args.mapping.as_deref())?;
-    let mut world = World::from_scene_file(&args.scene)?;
-    let mut csv = match &args.out {
-        Some(p) => {
-            let f =
-                std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?;
-            let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "frame,t,q0,q1,q2,q3,q4,q5,q6,q7,q8,clamped,blocked")?;
-            Some(w)
-        }
-        None => None,
-    };
+    check_mapping(args.mapping.as_deref())?;
     let dt = bvh.frame_time();
-    let bar = indicatif::ProgressBar::new(bvh.num_frames() as u64);
-    #[allow(clippy::disallowed_methods)] // the binary owns the wall clock
-    let start = std::time::Instant::now();
+    // Refuses files faster than the pipeline's tick before anything starts.
+    crate::nodes::source::mimic_ticks(dt, bvh.num_frames(), &args.bvh)?;
+    let prefix = session::unique_prefix(&args.prefix);
     let realtime = !args.fast;
-    let run = follow(
-        &bvh,
-        &mapping,
-        &mut world,
-        |t| {
-            if realtime {
-                // Absolute deadlines: lateness never accumulates.
-                let deadline = start + std::time::Duration::from_secs_f64(t);
-                #[allow(clippy::disallowed_methods)] // the binary owns the wall clock
-                let now = std::time::Instant::now();
-                if deadline > now {
-                    std::thread::sleep(deadline - now);
-                }
-            }
-            bar.inc(1);
+    let run = RunConfig {
+        scene: args.scene.clone(),
+        source: SourceSpec::Mimic {
+            path: args.bvh.clone(),
+            mapping: args.mapping.clone(),
         },
-        |pose, blocked| {
-            if let Some(w) = csv.as_mut() {
-                write!(w, "{},{:.6}", pose.frame, pose.frame as f64 * dt)?;
-                for q in pose.q {
-                    write!(w, ",{q:.9}")?;
-                }
-                writeln!(w, ",{},{}", pose.clamped.bits(), u8::from(blocked))?;
-            }
-            Ok(())
-        },
-    )?;
-    bar.finish_and_clear();
-    if let Some(mut w) = csv {
-        w.flush()?;
+        pace: if realtime { Pace::Realtime } else { Pace::Fast },
+        seed: 1,
+        db_in: None,
+        db_out: None,
+        max_attempts: None,
+        stop_on_idle: true,
+        record: args.record.clone(),
+        run_dir: session::run_dir(&prefix)?,
+    };
+    let (_, model) = run.load_scene()?;
+    let collected = Arc::new(Mutex::new(None));
+    let sink = collected.clone();
+    let observer = Observer {
+        name: "mimic-collector",
+        body: Box::new(move |ctx| collector(ctx, &sink)),
+    };
+    let start = session::wall();
+    let report = session::execute_with(&run, &prefix, args.processes, None, vec![observer], true)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let collected = collected
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .take()
+        .context("the collector node ended without its results")?;
+    let rows = rows(&collected, bvh.num_frames())?;
+    if let Some(p) = &args.out {
+        write_csv(p, &rows, dt)?;
     }
-    let traj = TrajectorySummary::from_poses(&run.poses);
-    let summary = Summary {
+
+    let guard = CollisionGuard::new(&model);
+    let mut summary = Summary {
         bvh: args.bvh.display().to_string(),
-        frames: traj.frames,
+        frames: rows.len(),
         frame_rate_hz: bvh.frame_rate(),
-        clamped: traj.clamped_frames,
-        clamped_per_dof: traj.clamped_per_dof,
-        blocked: run.blocked.len(),
-        blocked_frames: run
-            .blocked
-            .iter()
-            .map(|(f, p)| Blocked {
-                frame: *f,
-                pairs: p
+        clamped: 0,
+        clamped_per_dof: [0; 9],
+        blocked: 0,
+        blocked_frames: Vec::new(),
+        held: 0,
+        max_jump_rad: [0.0; 9],
+        commands: collected.commands.len(),
+        lost: report.lost,
+        wall_s,
+        realtime,
+        processes: args.processes,
+        record: args.record.clone(),
+    };
+    let mut pairs: Vec<(LinkId, LinkId)> = Vec::new();
+    for (k, r) in rows.iter().enumerate() {
+        let mask = r.pose.clamped_dofs();
+        summary.clamped += usize::from(mask != 0);
+        for (i, n) in summary.clamped_per_dof.iter_mut().enumerate() {
+            *n += usize::from(mask & (1 << i) != 0);
+        }
+        summary.held += usize::from(r.pose.flags & POSE_HELD != 0);
+        if k > 0 {
+            let prev = rows[k - 1].pose.joints;
+            for (i, m) in summary.max_jump_rad.iter_mut().enumerate() {
+                *m = m.max((r.pose.joints[i] - prev[i]).abs());
+            }
+        }
+        if r.blocked {
+            summary.blocked += 1;
+            // The decision is the learner's (the command's flag); the pairs explain it.
+            guard.check_into(&r.pose.joints, &mut pairs)?;
+            summary.blocked_frames.push(Blocked {
+                frame: k as u64,
+                pairs: pairs
                     .iter()
                     .map(|(a, b)| (a.urdf_name().to_string(), b.urdf_name().to_string()))
                     .collect(),
-            })
-            .collect(),
-        max_jump_rad: traj.max_jump,
-        max_tracking_error_rad: run.max_tracking_error,
-        wall_s: start.elapsed().as_secs_f64(),
-        realtime,
-    };
+            });
+        }
+    }
     if args.json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {
-        println!(
-            "{}: {} frames at {:.1} Hz",
-            summary.bvh, summary.frames, summary.frame_rate_hz
-        );
-        println!(
-            "  clamped frames: {} (per DOF {:?})",
-            summary.clamped, summary.clamped_per_dof
-        );
-        println!("  blocked by the collision guard: {}", summary.blocked);
-        for b in &summary.blocked_frames {
-            println!("    frame {}: {:?}", b.frame, b.pairs);
-        }
-        println!(
-            "  max frame-to-frame jump (rad): {:.3?}",
-            summary.max_jump_rad
-        );
-        println!(
-            "  max tracking error after 1 s (rad): {:.4}",
-            summary.max_tracking_error_rad
-        );
-        println!(
-            "  wall time: {:.2} s ({})",
-            summary.wall_s,
-            if realtime { "real time" } else { "fast" }
-        );
+        print(&summary);
     }
     Ok(())
+}
+
+fn print(s: &Summary) {
+    println!(
+        "{}: {} frames at {:.1} Hz, through the pipeline ({}{})",
+        s.bvh,
+        s.frames,
+        s.frame_rate_hz,
+        if s.processes { "processes" } else { "threads" },
+        s.record
+            .as_ref()
+            .map(|p| format!(", recorded to {}", p.display()))
+            .unwrap_or_default()
+    );
+    println!(
+        "  clamped frames: {} (per DOF {:?})",
+        s.clamped, s.clamped_per_dof
+    );
+    println!("  blocked by the collision guard: {}", s.blocked);
+    for b in &s.blocked_frames {
+        println!("    frame {}: {:?}", b.frame, b.pairs);
+    }
+    if s.held > 0 {
+        println!(
+            "  frames that could not be retargeted (previous pose held): {}",
+            s.held
+        );
+    }
+    println!("  max frame-to-frame jump (rad): {:.3?}", s.max_jump_rad);
+    println!(
+        "  robot commands: {}; lost messages: {:?}",
+        s.commands, s.lost
+    );
+    println!(
+        "  wall time: {:.2} s ({})",
+        s.wall_s,
+        if s.realtime { "real time" } else { "fast" }
+    );
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use pipeline::{Bus, BusConfig, NodeHandle, NodeStatus, Supervisor};
+use pipeline::{Bus, BusConfig, NodeContext, NodeHandle, NodeStatus, Supervisor};
 use serde::Serialize;
 use sim::ActionKind;
 
@@ -49,6 +49,15 @@ pub(crate) struct PipelineArgs {
     /// crashed is fine: its dead nodes' shared memory is cleaned at start.
     #[arg(long)]
     pub(crate) prefix: Option<String>,
+    /// The teacher's keys instead of a script: the simulated teacher stands at rest and acts
+    /// when told — 1 one-hand lift, 2 two-hand lift, f/l/r push forward/left/right (each
+    /// with its start/stop keys), s start/stop a segment by hand, g capture the goal,
+    /// w/i/m watch/imitate/mimic, `.` let one second pass, q quit (saves the database). On a
+    /// terminal single keys are read as pressed (with a status line); otherwise one key per
+    /// line of standard input (scripts; in `--fast` time passes only through keys). Real
+    /// time by default.
+    #[arg(long)]
+    pub(crate) interactive: bool,
 }
 
 impl PipelineArgs {
@@ -198,12 +207,36 @@ fn status_text(s: &NodeStatus) -> String {
     }
 }
 
+/// A node of this process that only watches the run (e.g. `mimic`'s collector): started as
+/// a thread after the pipeline's consumers and before the source, like them it must signal
+/// ready (through [`nodes::with_ready`] / [`nodes::mark_ready`], or its own
+/// `NodeContext::ready_port`), and it is stopped with the recorder, after the learner.
+pub(crate) struct Observer {
+    pub(crate) name: &'static str,
+    pub(crate) body: ObserverBody,
+}
+
+/// The body of an [`Observer`], run once on its own thread.
+pub(crate) type ObserverBody = Box<dyn FnOnce(&NodeContext) -> pipeline::Result<()> + Send>;
+
 /// Runs the nodes of `run` on a bus under `prefix` until the learner's stop rule fires.
 pub(crate) fn execute(
     run: &RunConfig,
     prefix: &str,
     processes: bool,
     bar_len: Option<u64>,
+) -> Result<LearnerReport> {
+    execute_with(run, prefix, processes, bar_len, Vec::new(), true)
+}
+
+/// [`execute`] with observer nodes in this process.
+pub(crate) fn execute_with(
+    run: &RunConfig,
+    prefix: &str,
+    processes: bool,
+    bar_len: Option<u64>,
+    observers: Vec<Observer>,
+    progress: bool,
 ) -> Result<LearnerReport> {
     let bus = Bus::new(BusConfig::new(prefix))?;
     if !bus.startup_cleanup().is_empty() {
@@ -213,7 +246,9 @@ pub(crate) fn execute(
     let registry = nodes::registry(run.clone());
     let run_json = serde_json::to_string(run)?;
     let spawn = |name: &str| -> Result<NodeHandle> {
-        if processes {
+        // The interactive source reads the keys of this process's terminal: always a thread.
+        let keys_here = name == "source" && matches!(run.source, SourceSpec::Interactive { .. });
+        if processes && !keys_here {
             let exe = std::env::current_exe().context("locating the hoapimit executable")?;
             let mut cmd = std::process::Command::new(exe);
             cmd.args(["node", name]).env(ENV_RUN, &run_json);
@@ -223,22 +258,33 @@ pub(crate) fn execute(
         }
     };
     let mut handles: Vec<NodeHandle> = Vec::new();
+    let mut observers = observers;
+    let observer_names: Vec<&'static str> = observers.iter().map(|o| o.name).collect();
     let result = (|| -> Result<()> {
+        // The handshake: subscribed before any node starts, so no "ready" can be missed.
+        let mut watch = bus.ready_watch()?;
         // Everyone subscribes before the source publishes its first frame.
         for name in NODE_NAMES {
             if name == "recorder" && run.record.is_none() {
                 continue;
             }
             if name == "source" {
-                wait_ready(run, &mut handles)?;
+                for o in observers.drain(..) {
+                    let body = o.body;
+                    handles.push(
+                        sup.spawn_thread(o.name, move |ctx| nodes::with_ready(ctx, || body(ctx)))?,
+                    );
+                }
+                wait_ready(&mut watch, &mut handles)?;
             }
             handles.push(spawn(name)?);
         }
-        monitor(&mut handles, processes, bar_len)
+        monitor(&mut handles, processes, bar_len, progress)
     })();
-    // Stop the rest (the learner has finished): the recorder last, so it drains everything.
+    // Stop the rest (the learner has finished): the recorder and the observers last, so they
+    // drain everything.
     let mut stop_errors = Vec::new();
-    handles.sort_by_key(|h| h.name() == "recorder");
+    handles.sort_by_key(|h| h.name() == "recorder" || observer_names.contains(&h.name()));
     for h in handles {
         let name = h.name().to_string();
         if let Err(e) = h.stop(Duration::from_secs(30)) {
@@ -276,20 +322,40 @@ fn check_alive(handles: &mut [NodeHandle]) -> Result<()> {
     Ok(())
 }
 
-fn wait_ready(run: &RunConfig, handles: &mut [NodeHandle]) -> Result<()> {
-    for _ in 0..6000 {
+/// Waits until every started node has signalled ready over iceoryx2, checking between
+/// signals that none died (a dead node never signals).
+fn wait_ready(watch: &mut pipeline::ReadyWatch, handles: &mut [NodeHandle]) -> Result<()> {
+    const LIMIT: Duration = Duration::from_secs(60);
+    let start = wall();
+    loop {
         check_alive(handles)?;
-        if handles.iter().all(|h| run.ready_path(h.name()).exists()) {
+        let names: Vec<&str> = handles.iter().map(|h| h.name()).collect();
+        let pending = watch.pending(&names)?;
+        if pending.is_empty() {
             return Ok(());
         }
-        std::thread::sleep(Duration::from_millis(10));
+        if start.elapsed() > LIMIT {
+            bail!(
+                "node(s) {} did not signal ready within {} s",
+                pending.join(", "),
+                LIMIT.as_secs()
+            );
+        }
+        // Wakes on the next signal; the timeout only bounds the time between liveness checks.
+        watch.wait(Duration::from_millis(20))?;
     }
-    bail!("the nodes did not become ready within 60 s");
 }
 
-fn monitor(handles: &mut [NodeHandle], processes: bool, bar_len: Option<u64>) -> Result<()> {
-    let bar = match (processes, bar_len) {
-        (false, Some(n)) => indicatif::ProgressBar::new(n).with_message("robot attempts"),
+fn monitor(
+    handles: &mut [NodeHandle],
+    processes: bool,
+    bar_len: Option<u64>,
+    progress: bool,
+) -> Result<()> {
+    let bar = match (progress, processes, bar_len) {
+        // The interactive status line owns the terminal.
+        (false, ..) => indicatif::ProgressBar::hidden(),
+        (true, false, Some(n)) => indicatif::ProgressBar::new(n).with_message("robot attempts"),
         _ => indicatif::ProgressBar::new_spinner().with_message("teacher frames"),
     };
     let start_attempts = ATTEMPTS.load(std::sync::atomic::Ordering::Relaxed);
@@ -492,7 +558,7 @@ fn print(s: &Summary, json: bool) -> Result<()> {
 }
 
 #[allow(clippy::disallowed_methods)] // the binary owns the wall clock (for the summary only)
-fn wall() -> std::time::Instant {
+pub(crate) fn wall() -> std::time::Instant {
     std::time::Instant::now()
 }
 
@@ -505,7 +571,25 @@ struct Plan {
     bar: Option<u64>,
 }
 
-fn go(common: &PipelineArgs, plan: Plan, script: &[ActionKind]) -> Result<()> {
+fn go(common: &PipelineArgs, mut plan: Plan, script: &[ActionKind]) -> Result<()> {
+    let mut keys = None;
+    if common.interactive {
+        let mode = if plan.command == "imitate" {
+            imitation::Mode::Imitate
+        } else {
+            imitation::Mode::Watch
+        };
+        plan.source = SourceSpec::Interactive { mode };
+        // A human at the keys: real time unless told otherwise; q (the idle key) ends the run.
+        plan.pace = if common.fast {
+            Pace::Fast
+        } else {
+            Pace::Realtime
+        };
+        plan.stop_on_idle = true;
+        plan.bar = None;
+        keys = Some(terminal::Keys::start()?);
+    }
     let prefix = unique_prefix(&common.prefix);
     let run = RunConfig {
         scene: common.scene.clone(),
@@ -520,15 +604,170 @@ fn go(common: &PipelineArgs, plan: Plan, script: &[ActionKind]) -> Result<()> {
         run_dir: run_dir(&prefix)?,
     };
     let start = wall();
-    let report = execute(&run, &prefix, common.processes, plan.bar)?;
+    let progress = keys.is_none();
+    let report = execute_with(
+        &run,
+        &prefix,
+        common.processes,
+        plan.bar,
+        Vec::new(),
+        progress,
+    );
+    let script: Vec<ActionKind> = match keys {
+        Some(k) => {
+            // Restores the terminal, and names a bad line of a key script.
+            k.finish()?;
+            let log = nodes::source::key_log();
+            // Demonstrations line up with segments only when no segment was keyed by hand.
+            if log.manual_segments == 0 {
+                log.demos
+            } else {
+                Vec::new()
+            }
+        }
+        None => script.to_vec(),
+    };
     let s = summarise(
         plan.command,
         common.seed,
-        report,
-        script,
+        report?,
+        &script,
         start.elapsed().as_secs_f64(),
     );
     print(&s, common.json)
+}
+
+/// The teacher's keys from standard input: single key presses on a terminal (no echo, no
+/// line buffering: `stty`, restored at the end), one key per line otherwise.
+mod terminal {
+    use std::io::{BufRead, IsTerminal, Read};
+    use std::process::{Command, Stdio};
+    use std::sync::mpsc;
+    use std::sync::{Arc, Mutex};
+
+    use anyhow::{Context, Result, bail};
+
+    use crate::nodes::source::{self, KEY_HELP, Key};
+
+    /// The running key reader.
+    pub(super) struct Keys {
+        /// `stty -g` of the terminal before raw mode, to restore.
+        saved: Option<String>,
+        /// The first bad line of a key script.
+        error: Arc<Mutex<Option<String>>>,
+    }
+
+    fn stty(args: &[&str]) -> Result<String> {
+        let out = Command::new("stty")
+            .args(args)
+            .stdin(Stdio::inherit())
+            .stderr(Stdio::inherit())
+            .output()
+            .context("running stty for the terminal's key mode")?;
+        if !out.status.success() {
+            bail!("stty {args:?} failed: {}", out.status);
+        }
+        Ok(String::from_utf8_lossy(&out.stdout).trim().to_string())
+    }
+
+    impl Keys {
+        /// Starts reading keys into the interactive source of this process.
+        pub(super) fn start() -> Result<Self> {
+            let (tx, rx) = mpsc::channel();
+            let error = Arc::new(Mutex::new(None));
+            let tty = std::io::stdin().is_terminal();
+            let saved = if tty {
+                let saved = stty(&["-g"])?;
+                // Single bytes as typed, no echo; Ctrl-C arrives as a key (quit, which saves).
+                stty(&["-icanon", "-echo", "-isig", "min", "1", "time", "0"])?;
+                eprintln!("keys: {KEY_HELP}\r");
+                Some(saved)
+            } else {
+                None
+            };
+            source::install_keys(rx, tty);
+            let bad = error.clone();
+            std::thread::Builder::new()
+                .name("keys".into())
+                .spawn(move || {
+                    if tty {
+                        read_presses(&tx);
+                    } else if let Err(e) = read_lines(&tx) {
+                        *bad.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+                    }
+                    // Dropping the sender is end of input: the source presses q.
+                })
+                .context("starting the key reader")?;
+            Ok(Self { saved, error })
+        }
+
+        /// Restores the terminal; fails if a line of a key script was not a key.
+        pub(super) fn finish(mut self) -> Result<()> {
+            self.restore();
+            if let Some(e) = self.error.lock().unwrap_or_else(|e| e.into_inner()).take() {
+                bail!("{e}");
+            }
+            Ok(())
+        }
+
+        fn restore(&mut self) {
+            if let Some(saved) = self.saved.take() {
+                let _ = stty(&[saved.as_str()]);
+                eprintln!();
+            }
+        }
+    }
+
+    impl Drop for Keys {
+        fn drop(&mut self) {
+            self.restore();
+        }
+    }
+
+    fn read_presses(tx: &mpsc::Sender<Key>) {
+        let mut stdin = std::io::stdin().lock();
+        let mut byte = [0u8; 1];
+        while matches!(stdin.read(&mut byte), Ok(1)) {
+            let key = match byte[0] {
+                // Ctrl-C, Ctrl-D: quit like q.
+                3 | 4 => Some(Key::Quit),
+                b => Key::from_char(char::from(b)),
+            };
+            match key {
+                Some(k) => {
+                    if tx.send(k).is_err() || k == Key::Quit {
+                        return;
+                    }
+                }
+                None => eprint!("\x07"),
+            }
+        }
+    }
+
+    fn read_lines(tx: &mpsc::Sender<Key>) -> Result<(), String> {
+        for (n, line) in std::io::stdin().lock().lines().enumerate() {
+            let line = line.map_err(|e| format!("stdin line {}: {e}", n + 1))?;
+            let text = line.trim();
+            if text.is_empty() {
+                continue;
+            }
+            let mut chars = text.chars();
+            let key = match (chars.next(), chars.next()) {
+                (Some(c), None) => Key::from_char(c),
+                _ => None,
+            };
+            let Some(key) = key else {
+                return Err(format!(
+                    "stdin line {}: {text:?} is not a key (one per line: {KEY_HELP})",
+                    n + 1
+                ));
+            };
+            if tx.send(key).is_err() || key == Key::Quit {
+                return Ok(());
+            }
+        }
+        Ok(())
+    }
 }
 
 /// `hoapimit session`.

@@ -1,4 +1,5 @@
-//! End to end: `hoapimit mimic` on the real CMU clip (subject 115, "pick box up").
+//! End to end: `hoapimit mimic` on the real CMU clip (subject 115, "pick box up"), through
+//! the pipeline's nodes (see also `tests/mimic_pipeline.rs`).
 
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -104,7 +105,16 @@ fn mimic_follows_the_whole_clip_within_limits_and_explains_every_blocked_pose() 
         );
     }
     let mut pairs: BTreeMap<String, usize> = BTreeMap::new();
-    for b in summary["blocked_frames"].as_array().unwrap() {
+    let explained = summary["blocked_frames"].as_array().unwrap();
+    assert_eq!(explained.len(), blocked.len());
+    for (b, &k) in explained.iter().zip(&blocked) {
+        // The learner's guard refused the frame (the robot command's flag); the guard, asked
+        // again, names the colliding links: no frame is blocked without a collision.
+        assert_eq!(b["frame"], k);
+        assert!(
+            !b["pairs"].as_array().unwrap().is_empty(),
+            "frame {k} blocked with no colliding pair"
+        );
         for p in b["pairs"].as_array().unwrap() {
             let (a, c) = (p[0].as_str().unwrap(), p[1].as_str().unwrap());
             assert!(

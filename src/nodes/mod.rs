@@ -25,6 +25,7 @@ pub(crate) mod retarget;
 pub(crate) mod robot;
 pub(crate) mod source;
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -66,6 +67,20 @@ pub(crate) enum SourceSpec {
     },
     /// The recorded inputs of an MCAP log.
     Replay(PathBuf),
+    /// A BVH file followed by the robot in mimic mode (§II, Fig. 2b): the mode key, then every
+    /// file frame at its own time on the 120 Hz tick grid, then the idle key.
+    Mimic {
+        /// The file.
+        path: PathBuf,
+        /// Joint mapping (default: the shipped CMU mapping).
+        mapping: Option<PathBuf>,
+    },
+    /// The simulated teacher driven by the keys a human presses (see [`source::Key`]),
+    /// starting in `mode`. Runs as a thread of the process that reads the keys.
+    Interactive {
+        /// The mode pressed at the first tick.
+        mode: imitation::Mode,
+    },
 }
 
 /// One step of the simulated teacher's script.
@@ -128,7 +143,7 @@ pub(crate) struct RunConfig {
     pub(crate) stop_on_idle: bool,
     /// MCAP file the recorder writes.
     pub(crate) record: Option<PathBuf>,
-    /// Directory for readiness markers and the learner's report.
+    /// Directory for the learner's report.
     pub(crate) run_dir: PathBuf,
 }
 
@@ -136,11 +151,6 @@ impl RunConfig {
     /// The learner's report file.
     pub(crate) fn report_path(&self) -> PathBuf {
         self.run_dir.join("learner-report.json")
-    }
-
-    /// The readiness marker of node `name`.
-    pub(crate) fn ready_path(&self, name: &str) -> PathBuf {
-        self.run_dir.join(format!("{name}.ready"))
     }
 
     pub(crate) fn load_scene(&self) -> Result<(sim::Scene, sim::RobotModel)> {
@@ -152,10 +162,41 @@ impl RunConfig {
     }
 }
 
-/// Marks node `name` as subscribed to everything it reads.
-pub(crate) fn mark_ready(run: &RunConfig, name: &str) -> Result<()> {
-    let p = run.ready_path(name);
-    std::fs::write(&p, b"ready\n").with_context(|| format!("writing {}", p.display()))
+thread_local! {
+    /// The readiness port of the node running on this thread (see [`with_ready`]).
+    static READY: RefCell<Option<pipeline::ReadyPort>> = const { RefCell::new(None) };
+}
+
+/// Runs a node body with its end of the readiness handshake ([`pipeline::ready`]) installed,
+/// so that [`mark_ready`] can signal from inside the body.
+pub(crate) fn with_ready<T>(
+    ctx: &NodeContext,
+    body: impl FnOnce() -> pipeline::Result<T>,
+) -> pipeline::Result<T> {
+    let port = ctx.ready_port()?;
+    READY.with(|r| *r.borrow_mut() = Some(port));
+    let out = body();
+    // The port outlives the body's own ports: a signal is delivered from its memory.
+    READY.with(|r| r.borrow_mut().take());
+    out
+}
+
+/// Tells the supervisor that node `name` has created every port it reads from, so the source
+/// may start: a real handshake over iceoryx2 (`<prefix>/ready`), which the supervisor waits
+/// on before it starts the source.
+pub(crate) fn mark_ready(_run: &RunConfig, name: &str) -> Result<()> {
+    signal_ready(name)
+}
+
+/// [`mark_ready`] for a node without a [`RunConfig`] (an observer of the run).
+pub(crate) fn signal_ready(name: &str) -> Result<()> {
+    READY.with(|r| match &*r.borrow() {
+        Some(port) => port
+            .signal()
+            .map(|_| ())
+            .with_context(|| format!("node {name}: signalling ready")),
+        None => anyhow::bail!("node {name}: started outside nodes::registry, no ready port"),
+    })
 }
 
 /// The teacher's origin O_h: its base frame scaled by its size (§II-C, §IV-B).
@@ -260,7 +301,7 @@ pub(crate) fn robot_object(world: &sim::World) -> ObjectPose {
     ObjectPose::new(0, pipeline::messages::Origin::Robot, s)
 }
 
-fn as_pipeline_error(ctx: &NodeContext, e: anyhow::Error) -> pipeline::Error {
+pub(crate) fn as_pipeline_error(ctx: &NodeContext, e: anyhow::Error) -> pipeline::Error {
     pipeline::Error::NodeFailed {
         node: ctx.name().to_string(),
         detail: format!("{e:#}"),
@@ -276,19 +317,29 @@ pub(crate) fn registry(run: RunConfig) -> NodeRegistry {
     let r5 = run;
     NodeRegistry::new()
         .with("source", move |ctx| {
-            source::run(ctx, &r1).map_err(|e| as_pipeline_error(ctx, e))
+            with_ready(ctx, || {
+                source::run(ctx, &r1).map_err(|e| as_pipeline_error(ctx, e))
+            })
         })
         .with("retarget", move |ctx| {
-            retarget::run(ctx, &r2).map_err(|e| as_pipeline_error(ctx, e))
+            with_ready(ctx, || {
+                retarget::run(ctx, &r2).map_err(|e| as_pipeline_error(ctx, e))
+            })
         })
         .with("learner", move |ctx| {
-            learner::run(ctx, &r3).map_err(|e| as_pipeline_error(ctx, e))
+            with_ready(ctx, || {
+                learner::run(ctx, &r3).map_err(|e| as_pipeline_error(ctx, e))
+            })
         })
         .with("robot", move |ctx| {
-            robot::run(ctx, &r4).map_err(|e| as_pipeline_error(ctx, e))
+            with_ready(ctx, || {
+                robot::run(ctx, &r4).map_err(|e| as_pipeline_error(ctx, e))
+            })
         })
         .with("recorder", move |ctx| {
-            record(ctx, &r5).map_err(|e| as_pipeline_error(ctx, e))
+            with_ready(ctx, || {
+                record(ctx, &r5).map_err(|e| as_pipeline_error(ctx, e))
+            })
         })
 }
 
@@ -338,26 +389,9 @@ fn record(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     if path.exists() {
         std::fs::remove_file(path).with_context(|| format!("replacing {}", path.display()))?;
     }
-    // The recorder's subscribers exist once `run_recorder` has opened the file; it only
-    // returns at the stop, so readiness is marked from a short helper thread after a check
-    // that the file was created.
-    let ready = run.ready_path(ctx.name());
-    let file = path.clone();
-    let marker = std::thread::spawn(move || {
-        for _ in 0..2000 {
-            if file.exists() {
-                // Subscribers are created before the file (see `run_recorder`); a little
-                // margin covers the event listeners.
-                std::thread::sleep(std::time::Duration::from_millis(20));
-                return std::fs::write(&ready, b"ready\n").is_ok();
-            }
-            std::thread::sleep(std::time::Duration::from_millis(5));
-        }
-        false
-    });
+    // `run_recorder` signals ready itself, once its subscribers exist and the file is open.
     let summary = pipeline::record::run_recorder(ctx, path, config)
         .with_context(|| format!("recording {}", path.display()))?;
-    let _ = marker.join();
     if summary.missing() > 0 {
         eprintln!("recorder: {summary}");
     }

@@ -6,15 +6,13 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use pipeline::messages::{MOCAP_CHANNELS_VALID, MocapKind, POSE_CLAMPED};
+use pipeline::messages::{
+    MOCAP_CHANNELS_VALID, MocapKind, POSE_CLAMPED, POSE_CLAMPED_DOF_SHIFT, POSE_HELD,
+};
 use pipeline::{MocapFrame, NodeContext, RetargetedPose, Wire};
 use retarget::{JointLimits, LinearMap, MappingConfig, Retargeter, TeacherFrame};
 
 use super::{RunConfig, SourceSpec, mark_ready};
-
-/// `RetargetedPose.flags` bit 1: the frame could not be retargeted (untracked or bad); the
-/// pose repeats the previous one.
-pub(crate) const POSE_HELD: u32 = 1 << 1;
 
 /// Runs the node until stopped.
 pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
@@ -24,7 +22,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     // The simulated teacher already emits robot-DOF angles: identity map, HOAP-2 limits.
     let mut joints = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
     let mut skeleton = match &run.source {
-        SourceSpec::Bvh { path, mapping } => {
+        SourceSpec::Bvh { path, mapping } | SourceSpec::Mimic { path, mapping } => {
             let bvh = retarget::Bvh::from_path(path)
                 .with_context(|| format!("reading BVH {}", path.display()))?;
             let config = match mapping {
@@ -61,7 +59,8 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
                     last = p.q;
                     out.joints = p.q;
                     if !p.clamped.is_empty() {
-                        out.flags |= POSE_CLAMPED;
+                        out.flags |=
+                            POSE_CLAMPED | (u32::from(p.clamped.bits()) << POSE_CLAMPED_DOF_SHIFT);
                     }
                 }
                 None => {

@@ -6,13 +6,17 @@
 //! on it, see [`super`]). In fast mode the source waits whenever it is [`FLOW_WINDOW`] ticks
 //! ahead of the learner's latest robot command; in real time it never waits for anyone.
 
+use std::sync::Mutex;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
+use std::time::Duration;
+
 use anyhow::{Context, Result, bail};
 use pipeline::messages::Mode as WireMode;
 use pipeline::{
     Event, EventKind, FRAME_PERIOD_NS, Header, MocapFrame, NodeContext, ObjectPose, PaceMode,
     Pacer, Publisher, RobotCommand, Stamper, Subscriber,
 };
-use sim::{Action, Instructor, Teacher};
+use sim::{Action, ActionKind, Instructor, Teacher};
 
 use super::{
     FAST_EPOCH_NS, FLOW_WINDOW, Pace, RunConfig, SOURCE_TEACHER, SourceSpec, Step, mark_ready,
@@ -110,6 +114,8 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         SourceSpec::Teacher(steps) => teacher(&mut out, run, steps),
         SourceSpec::Bvh { path, .. } => bvh(&mut out, path),
         SourceSpec::Replay(path) => replay(&mut out, path),
+        SourceSpec::Mimic { path, .. } => mimic(&mut out, path),
+        SourceSpec::Interactive { mode } => interactive(&mut out, run, *mode),
     }
 }
 
@@ -245,5 +251,316 @@ fn replay(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
         out.mocap.send(&f)?;
         seq += 1;
         t += FRAME_PERIOD_NS;
+    }
+}
+
+/// Ticks at which the frames of a file with frame period `dt_s` are sent: one frame per tick
+/// when the file runs at the pipeline's 120 Hz (within 1 %: files round their frame time),
+/// otherwise frame i at the tick nearest its time. Files faster than 120 Hz would need two
+/// frames on one tick, which would leave one without a robot command: refused.
+pub(crate) fn mimic_ticks(dt_s: f64, frames: usize, path: &std::path::Path) -> Result<Vec<u64>> {
+    let period = FRAME_PERIOD_NS as f64 * 1e-9;
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        bail!(
+            "{}: frame time {dt_s} s is not a positive number",
+            path.display()
+        );
+    }
+    let ratio = dt_s / period;
+    if (ratio - 1.0).abs() < 0.01 {
+        return Ok((0..frames as u64).collect());
+    }
+    if ratio < 1.0 {
+        bail!(
+            "{}: {:.1} Hz; mimic through the pipeline follows files of at most 120 Hz (its tick)",
+            path.display(),
+            1.0 / dt_s
+        );
+    }
+    Ok((0..frames)
+        .map(|i| (i as f64 * ratio).round() as u64)
+        .collect())
+}
+
+/// Mimicry (§II, Fig. 2b): the mimic key, then every file frame on its tick, then the idle
+/// key, which ends the run (the learner stops on it), then the last frame again until stopped.
+fn mimic(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
+    let bvh = retarget::Bvh::from_path(path)
+        .with_context(|| format!("reading BVH {}", path.display()))?;
+    let ticks = mimic_ticks(bvh.frame_time(), bvh.num_frames(), path)?;
+    let Some(&last_tick) = ticks.last() else {
+        bail!("{}: the BVH file has no frames", path.display());
+    };
+    let skeleton_frame = |h: Header, row: &[f64]| {
+        MocapFrame::skeleton(h, row).with_context(|| {
+            format!(
+                "{}: {} channels per frame, more than a mocap frame carries",
+                path.display(),
+                row.len()
+            )
+        })
+    };
+    let mut frames = bvh.frames().zip(&ticks).peekable();
+    let mut last: &[f64] = &[];
+    for tick in 0..=last_tick + 1 {
+        let Some(t) = out.tick()? else { return Ok(()) };
+        if tick == 0 {
+            out.key(t, |h| Event::mode_switch(h, WireMode::Mimic))?;
+        }
+        if tick == last_tick + 1 {
+            out.key(t, |h| Event::mode_switch(h, WireMode::Idle))?;
+        }
+        if let Some((row, _)) = frames.next_if(|(_, k)| **k == tick) {
+            out.mocap.send(&skeleton_frame(out.frames.stamp(t), row)?)?;
+            last = row;
+        } else if tick == last_tick + 1 {
+            // The idle key travels with a frame, as every key does (the learner's watermark).
+            out.mocap
+                .send(&skeleton_frame(out.frames.stamp(t), last)?)?;
+        }
+    }
+    while let Some(t) = out.tick()? {
+        out.mocap
+            .send(&skeleton_frame(out.frames.stamp(t), last)?)?;
+    }
+    Ok(())
+}
+
+/// A key the human teacher presses in interactive mode (in the paper "the human presses
+/// keys" to start and stop a demonstration, capture the goal and switch modes, §II-A, §IV).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Key {
+    /// The simulated teacher demonstrates this action, with the start and stop keys around
+    /// it unless a manual segment is open.
+    Demo(ActionKind),
+    /// Start a segment by hand, or stop the open one.
+    Segment,
+    /// Capture the goal: the box where it is now.
+    Goal,
+    /// Switch to this mode.
+    Mode(imitation::Mode),
+    /// Let one second (120 frames) pass: in fast mode time moves only through keys, so a
+    /// script waits for the robot's attempts with it.
+    Wait,
+    /// End the run (the idle key): the learner stops and saves its database.
+    Quit,
+}
+
+/// The key map, as the help line shows it.
+pub(crate) const KEY_HELP: &str = "1 one-hand lift · 2 two-hand lift · f/l/r push \
+     forward/left/right · s segment start/stop · g goal · w watch · i imitate · m mimic · \
+     . wait 1 s · q quit";
+
+impl Key {
+    /// The key bound to `c`, if any.
+    pub(crate) fn from_char(c: char) -> Option<Self> {
+        Some(match c {
+            '1' => Key::Demo(ActionKind::LiftOneHand),
+            '2' => Key::Demo(ActionKind::LiftTwoHands),
+            'f' => Key::Demo(ActionKind::PushForward),
+            'l' => Key::Demo(ActionKind::PushLeft),
+            'r' => Key::Demo(ActionKind::PushRight),
+            's' => Key::Segment,
+            'g' => Key::Goal,
+            'w' => Key::Mode(imitation::Mode::Watch),
+            'i' => Key::Mode(imitation::Mode::Imitate),
+            'm' => Key::Mode(imitation::Mode::Mimic),
+            '.' => Key::Wait,
+            'q' => Key::Quit,
+            _ => return None,
+        })
+    }
+}
+
+/// What the interactive teacher has done so far, for the status line and the summary.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct KeyLog {
+    /// Every demonstration bracketed by its own start/stop keys, in order.
+    pub(crate) demos: Vec<ActionKind>,
+    /// Segments started and stopped by hand.
+    pub(crate) manual_segments: usize,
+    /// Keys applied.
+    pub(crate) keys: usize,
+    /// The mode last pressed.
+    pub(crate) mode: Option<imitation::Mode>,
+    /// Whether a manual segment is open.
+    pub(crate) segment_open: bool,
+}
+
+/// The keys of this process's terminal, handed to its interactive source thread.
+static KEYS: Mutex<Option<Receiver<Key>>> = Mutex::new(None);
+/// What the interactive source did (read by the command after the run).
+static KEY_LOG: Mutex<Option<KeyLog>> = Mutex::new(None);
+/// Whether to redraw a status line on stderr after each key (a terminal is attached).
+static STATUS_LINE: Mutex<bool> = Mutex::new(false);
+
+/// Hands the key stream to the next interactive source of this process.
+pub(crate) fn install_keys(keys: Receiver<Key>, status_line: bool) {
+    *KEYS.lock().unwrap_or_else(|e| e.into_inner()) = Some(keys);
+    *STATUS_LINE.lock().unwrap_or_else(|e| e.into_inner()) = status_line;
+    *KEY_LOG.lock().unwrap_or_else(|e| e.into_inner()) = Some(KeyLog::default());
+}
+
+/// What the interactive source did in this process's last run.
+pub(crate) fn key_log() -> KeyLog {
+    KEY_LOG
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .clone()
+        .unwrap_or_default()
+}
+
+fn update_log(f: impl FnOnce(&mut KeyLog)) {
+    let mut guard = KEY_LOG.lock().unwrap_or_else(|e| e.into_inner());
+    let log = guard.get_or_insert_with(KeyLog::default);
+    f(log);
+    if *STATUS_LINE.lock().unwrap_or_else(|e| e.into_inner()) {
+        let mode = log
+            .mode
+            .map_or("—".to_string(), |m| format!("{m:?}").to_lowercase());
+        // Raw mode: return to the line start and clear it; no newline.
+        eprint!(
+            "\r\x1b[2K[{mode}] demonstrations {} · manual segments {}{} · {KEY_HELP}",
+            log.demos.len(),
+            log.manual_segments,
+            if log.segment_open { " (open)" } else { "" },
+        );
+    }
+}
+
+/// Frames the teacher stands at rest, box put back, before each demonstration (as in the
+/// scripted sessions).
+const REST_BEFORE_DEMO: u32 = 30;
+
+/// The simulated teacher driven by keys. In real time the teacher stands still between keys
+/// while the ticks go on (the robot keeps working); in fast mode no tick passes without a key
+/// (`.` lets one second pass), so a key script gives the same run every time.
+fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -> Result<()> {
+    let keys = KEYS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .take()
+        .context("interactive source: no key stream (it runs only inside the command's process)")?;
+    let (scene, model) = run.load_scene()?;
+    let mut teacher = Teacher::new(&scene, &model).context("building the simulated teacher")?;
+    let roster = Instructor::roster();
+    let rest = scene.teacher.station.rest_pose;
+    let box_start = object_in_vicon(&teacher.box_start());
+    let (mut joints, mut object) = (rest, box_start);
+    let mut segment_open = false;
+    let mut demos = 0u64;
+    let Some(t) = out.tick()? else { return Ok(()) };
+    out.key(t, |h| Event::mode_switch(h, wire_mode(start)))?;
+    out.joints(t, &joints, Some(object))?;
+    update_log(|l| l.mode = Some(start));
+    loop {
+        let key = if out.fast {
+            match keys.recv_timeout(Duration::from_millis(20)) {
+                Ok(k) => k,
+                Err(RecvTimeoutError::Timeout) if out.ctx.stop_requested() => return Ok(()),
+                Err(RecvTimeoutError::Timeout) => continue,
+                Err(RecvTimeoutError::Disconnected) => Key::Quit,
+            }
+        } else {
+            match keys.try_recv() {
+                Ok(k) => k,
+                Err(TryRecvError::Empty) => {
+                    let Some(t) = out.tick()? else { return Ok(()) };
+                    out.joints(t, &joints, Some(object))?;
+                    continue;
+                }
+                Err(TryRecvError::Disconnected) => Key::Quit,
+            }
+        };
+        match key {
+            Key::Demo(kind) => {
+                for _ in 0..REST_BEFORE_DEMO {
+                    let Some(t) = out.tick()? else { return Ok(()) };
+                    (joints, object) = (rest, box_start);
+                    out.joints(t, &joints, Some(object))?;
+                }
+                let who = &roster[(demos as usize) % roster.len()];
+                let seed = run.seed.wrapping_mul(1000).wrapping_add(demos);
+                demos += 1;
+                let demo = teacher
+                    .demonstrate(Action { kind, variant: 0 }, who, seed, 0.0)
+                    .with_context(|| format!("demonstrating {kind:?}"))?;
+                let bracket = !segment_open;
+                for (i, f) in demo.frames.iter().enumerate() {
+                    let Some(t) = out.tick()? else { return Ok(()) };
+                    if i == 0 && bracket {
+                        out.key(t, |h| Event::new(h, EventKind::SegmentStart))?;
+                    }
+                    (joints, object) = (f.joints, object_in_vicon(&f.object_pose));
+                    out.joints(t, &joints, Some(object))?;
+                }
+                if bracket {
+                    let Some(t) = out.tick()? else { return Ok(()) };
+                    out.key(t, |h| Event::new(h, EventKind::SegmentEnd))?;
+                    out.joints(t, &joints, Some(object))?;
+                }
+                update_log(|l| {
+                    l.keys += 1;
+                    if bracket {
+                        l.demos.push(kind);
+                    }
+                });
+            }
+            Key::Segment => {
+                let Some(t) = out.tick()? else { return Ok(()) };
+                let kind = if segment_open {
+                    EventKind::SegmentEnd
+                } else {
+                    EventKind::SegmentStart
+                };
+                out.key(t, |h| Event::new(h, kind))?;
+                out.joints(t, &joints, Some(object))?;
+                segment_open = !segment_open;
+                update_log(|l| {
+                    l.keys += 1;
+                    l.segment_open = segment_open;
+                    if !segment_open {
+                        l.manual_segments += 1;
+                    }
+                });
+            }
+            Key::Goal => {
+                let Some(t) = out.tick()? else { return Ok(()) };
+                // As the scripted teacher: the learner takes the teacher's latest observation.
+                out.key(t, |h| Event::new(h, EventKind::GoalCapture))?;
+                out.joints(t, &joints, Some(object))?;
+                update_log(|l| l.keys += 1);
+            }
+            Key::Mode(m) => {
+                let Some(t) = out.tick()? else { return Ok(()) };
+                out.key(t, |h| Event::mode_switch(h, wire_mode(m)))?;
+                out.joints(t, &joints, Some(object))?;
+                update_log(|l| {
+                    l.keys += 1;
+                    l.mode = Some(m);
+                });
+            }
+            Key::Wait => {
+                for _ in 0..pipeline::FRAME_RATE_HZ {
+                    let Some(t) = out.tick()? else { return Ok(()) };
+                    out.joints(t, &joints, Some(object))?;
+                }
+                update_log(|l| l.keys += 1);
+            }
+            Key::Quit => {
+                let Some(t) = out.tick()? else { return Ok(()) };
+                out.key(t, |h| Event::mode_switch(h, WireMode::Idle))?;
+                out.joints(t, &joints, Some(object))?;
+                update_log(|l| {
+                    l.keys += 1;
+                    l.mode = Some(imitation::Mode::Idle);
+                });
+                // The learner stops on the idle key; frames go on until the stop request.
+                while let Some(t) = out.tick()? {
+                    out.joints(t, &joints, Some(object))?;
+                }
+                return Ok(());
+            }
+        }
     }
 }
