@@ -95,12 +95,21 @@ fn piped_keys_teach_and_imitate_and_the_recording_replays_to_the_same_database()
     let b = std::fs::read(&replayed).unwrap();
     assert!(a == b, "replay of the keyed run gave another database");
 
-    // The same keys again give the same run: in fast mode time passes only through keys.
+    // The same keys again give the same run — here with the other nodes as processes (the
+    // keyed source stays a thread of the process that reads the keys): in fast mode time
+    // passes only through keys.
     let again = path(dir.path(), "again.db");
     let prefix2 = format!("keys2-{}", std::process::id());
     let second = ok(with_keys(
         &[
-            "session", "--fast", "--json", "--db", &again, "--prefix", &prefix2,
+            "session",
+            "--fast",
+            "--json",
+            "--processes",
+            "--db",
+            &again,
+            "--prefix",
+            &prefix2,
         ],
         SCRIPT,
     ));

@@ -419,8 +419,10 @@ fn update_log(f: impl FnOnce(&mut KeyLog)) {
             .mode
             .map_or("—".to_string(), |m| format!("{m:?}").to_lowercase());
         // Raw mode: return to the line start and clear it; no newline.
+        // Short enough for one line of an 80-column terminal (a wrapped line cannot be
+        // cleared); the full key map was printed at the start.
         eprint!(
-            "\r\x1b[2K[{mode}] demonstrations {} · manual segments {}{} · {KEY_HELP}",
+            "\r\x1b[2K[{mode}] demos {} · manual segments {}{} · keys 1 2 f l r s g w i m . q",
             log.demos.len(),
             log.manual_segments,
             if log.segment_open { " (open)" } else { "" },
