@@ -16,13 +16,17 @@ const CLIP: &str = "assets/mocap/115_02.bvh";
 const CLIP_FRAMES: usize = 401;
 
 fn mimic(dir: &Path, name: &str, extra: &[&str]) -> (serde_json::Value, String) {
+    mimic_file(dir, name, Path::new(CLIP), extra)
+}
+
+fn mimic_file(dir: &Path, name: &str, bvh: &Path, extra: &[&str]) -> (serde_json::Value, String) {
     let csv = dir.join(format!("{name}.csv"));
     let prefix = format!("mimicpl{name}-{}", std::process::id());
     let out: Output = Command::new(env!("CARGO_BIN_EXE_hoapimit"))
         .current_dir(ROOT)
-        .args([
-            "mimic", "--bvh", CLIP, "--fast", "--json", "--prefix", &prefix,
-        ])
+        .args(["mimic", "--fast", "--json", "--prefix", &prefix])
+        .arg("--bvh")
+        .arg(bvh)
         .arg("--out")
         .arg(&csv)
         .args(extra)
@@ -133,6 +137,47 @@ fn processes_give_the_same_trajectory_as_threads() {
     );
     assert_eq!(threads["blocked"], processes["blocked"]);
     assert_eq!(threads["max_jump_rad"], processes["max_jump_rad"]);
+}
+
+#[test]
+fn a_60_hz_file_is_followed_on_every_other_tick_with_the_same_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(Path::new(ROOT).join(CLIP)).unwrap();
+    let slow = text.replacen("Frame Time: .0083333", "Frame Time: .0166667", 1);
+    assert_ne!(slow, text, "the clip's frame-time line changed");
+    let path = dir.path().join("slow60hz.bvh");
+    std::fs::write(&path, slow).unwrap();
+    let (at120, a) = mimic(dir.path(), "hz120", &[]);
+    let (at60, b) = mimic_file(dir.path(), "hz60", &path, &[]);
+    // Same frames, same poses, same guard decisions; only the time column and the number of
+    // robot ticks (two per frame) differ.
+    assert_eq!(at60["frames"], CLIP_FRAMES);
+    assert_eq!(at60["commands"], 2 * CLIP_FRAMES - 1);
+    assert_eq!(at120["commands"], CLIP_FRAMES);
+    assert_eq!(at60["blocked"], at120["blocked"]);
+    let strip_t = |csv: &str| -> Vec<String> {
+        csv.lines()
+            .map(|l| {
+                let mut f: Vec<&str> = l.split(',').collect();
+                f.remove(1);
+                f.join(",")
+            })
+            .collect()
+    };
+    assert_eq!(strip_t(&a), strip_t(&b));
+    let last_t: f64 = b
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (last_t - 400.0 * 0.0166667).abs() < 1e-5,
+        "t of the last frame {last_t}"
+    );
 }
 
 #[test]
