@@ -675,16 +675,24 @@ mod terminal {
         pub(super) fn start() -> Result<Self> {
             let (tx, rx) = mpsc::channel();
             let error = Arc::new(Mutex::new(None));
-            let tty = std::io::stdin().is_terminal();
-            let saved = if tty {
-                let saved = stty(&["-g"])?;
-                // Single bytes as typed, no echo; Ctrl-C arrives as a key (quit, which saves).
-                stty(&["-icanon", "-echo", "-isig", "min", "1", "time", "0"])?;
-                eprintln!("keys: {KEY_HELP}\r");
-                Some(saved)
+            let saved = if std::io::stdin().is_terminal() {
+                match stty(&["-g"]) {
+                    Ok(saved) => {
+                        // Single bytes as typed, no echo; Ctrl-C arrives as a key (quit,
+                        // which saves).
+                        stty(&["-icanon", "-echo", "-isig", "min", "1", "time", "0"])?;
+                        eprintln!("keys: {KEY_HELP}\r");
+                        Some(saved)
+                    }
+                    Err(e) => {
+                        eprintln!("{e:#}: reading one key per line (press Enter after each)");
+                        None
+                    }
+                }
             } else {
                 None
             };
+            let tty = saved.is_some();
             source::install_keys(rx, tty);
             let bad = error.clone();
             std::thread::Builder::new()
