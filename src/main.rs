@@ -4,6 +4,7 @@
 
 mod cluster;
 mod eval;
+mod experiment;
 mod mimic;
 mod nodes;
 mod session;
@@ -41,6 +42,10 @@ enum Command {
     /// (Eq. 3), replays it (HMM state means, guard-checked), measures the result and updates
     /// P_r; the box is reset between attempts. Needs a `--db` that watching filled.
     Imitate(session::ImitateArgs),
+    /// The paper's experiments end to end through the pipeline, with their figures: `push`
+    /// (§IV-A, Fig. 3a), `lift` (§IV-B, Figs. 3b and 4), `instructors` (§IV-C, Fig. 5);
+    /// `--seeds N` reports the spread over seeds.
+    Experiment(experiment::ExperimentArgs),
     /// Feed the recorded inputs (mocap frames, the teacher's keys) of an MCAP log back through
     /// the same nodes; the model database is byte-identical to the live run's.
     Replay(session::ReplayArgs),
@@ -58,6 +63,7 @@ fn main() -> std::process::ExitCode {
         Command::Watch(args) => session::watch(args),
         Command::Imitate(args) => session::imitate(args),
         Command::Replay(args) => session::replay(args),
+        Command::Experiment(args) => experiment::run(args),
         Command::Node(args) => session::node(args),
     };
     match result {

@@ -70,6 +70,21 @@ pub(crate) struct IterationRow {
     pub(crate) s_end: [f64; 9],
     /// Targets the collision guard refused during the playback.
     pub(crate) blocked_frames: usize,
+    /// Every eligible action's breakdown in the decision that chose this attempt (Fig. 4).
+    pub(crate) scores: Vec<ScoreRow>,
+}
+
+/// One action's terms in a decision (Eq. 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct ScoreRow {
+    pub(crate) action: u32,
+    pub(crate) log_prior: f64,
+    pub(crate) log_forward: f64,
+    /// "human", "robot" or "none" (no sample yet).
+    pub(crate) forward_model: String,
+    pub(crate) n_human: u64,
+    pub(crate) n_robot: u64,
+    pub(crate) posterior: f64,
 }
 
 /// What the learner did in one run.
@@ -140,7 +155,7 @@ struct Node<'a> {
     reset_requested: bool,
     mimic_pose: Option<[f64; 9]>,
     stamp: Stamper,
-    decision: Option<(u32, bayes_selector::ActionScore)>,
+    decision: Option<(u32, bayes_selector::ActionScore, Vec<ScoreRow>)>,
     last_segment: Option<imitation::SegmentClosed>,
     attempts: u32,
     stopped: Option<String>,
@@ -317,16 +332,29 @@ impl Node<'_> {
                     ports
                         .decisions
                         .send(&wire_decision(self.stamp.stamp(t), &d))?;
-                    self.decision = d.score(d.action).map(|s| (d.action, *s));
+                    let all = d
+                        .scores
+                        .iter()
+                        .map(|s| ScoreRow {
+                            action: s.action,
+                            log_prior: s.log_prior,
+                            log_forward: s.log_forward,
+                            forward_model: forward_name(s.forward_source).into(),
+                            n_human: s.n_human,
+                            n_robot: s.n_robot,
+                            posterior: s.posterior,
+                        })
+                        .collect();
+                    self.decision = d.score(d.action).map(|s| (d.action, *s, all));
                 }
                 Output::PlayRequest { action, plan } => self.play(t, action, &plan)?,
                 Output::AttemptResult(r) => {
                     let blocked = self.last_blocked;
-                    let score = self
+                    let (score, scores) = self
                         .decision
                         .take()
-                        .filter(|(a, _)| *a == r.action)
-                        .map(|(_, s)| s);
+                        .filter(|(a, _, _)| *a == r.action)
+                        .map_or((None, Vec::new()), |(_, s, all)| (Some(s), all));
                     self.report.iterations.push(IterationRow {
                         iteration: r.iteration,
                         action: r.action,
@@ -340,6 +368,7 @@ impl Node<'_> {
                         s_start: r.s_start,
                         s_end: r.s_end,
                         blocked_frames: blocked,
+                        scores,
                     });
                     self.reset_requested = true;
                     self.attempts += 1;
