@@ -35,6 +35,9 @@ impl Width for Dynamic {
     }
 }
 
+/// Largest N + 2 whose w row is kept on the stack.
+const MAX_PADDED: usize = 16;
+
 /// Caller-owned buffers of [`forward_backward`]; all grow on demand and are reused.
 #[derive(Debug, Default, Clone)]
 pub(crate) struct Buffers {
@@ -48,9 +51,11 @@ pub(crate) struct Buffers {
     pub(crate) beta: Vec<f64>,
     /// c_t, the forward normalisers.
     pub(crate) scale: Vec<f64>,
-    /// w_t = b_t ⊙ β̂_t, T rows of N + 2 (two zeros of padding for the diagonals), shared
-    /// by the backward pass and the ξ sums.
+    /// w = b_{t+1} ⊙ β̂_{t+1} with two zeros of padding, when N + 2 > [`MAX_PADDED`]
+    /// (otherwise it lives on the stack).
     w: Vec<f64>,
+    /// Per-frame ξ terms on the diagonals (T rows of 2N or 3N).
+    terms: Vec<f64>,
     /// The three diagonals of the transition matrix, N + 2 each, zero-padded.
     diag: Vec<f64>,
 }
@@ -114,7 +119,7 @@ fn run<W: Width, const SKIP: bool>(
     grow(&mut buf.beta, tn);
     grow(&mut buf.shift, t_len);
     grow(&mut buf.scale, t_len);
-    grow(&mut buf.w, t_len * np);
+    grow(&mut buf.w, np);
     grow(&mut buf.diag, 3 * np);
     let Buffers {
         b,
@@ -123,14 +128,11 @@ fn run<W: Width, const SKIP: bool>(
         beta,
         scale,
         w,
+        terms,
         diag,
     } = buf;
     let (b, alpha, beta) = (&mut b[..tn], &mut alpha[..tn], &mut beta[..tn]);
-    let (shift, scale, w) = (
-        &mut shift[..t_len],
-        &mut scale[..t_len],
-        &mut w[..t_len * np],
-    );
+    let (shift, scale) = (&mut shift[..t_len], &mut scale[..t_len]);
     for (k, d) in diag.chunks_exact_mut(np).take(3).enumerate() {
         for (i, v) in d.iter_mut().enumerate() {
             *v = if i + k < n { trans[i * n + i + k] } else { 0.0 };
@@ -140,27 +142,25 @@ fn run<W: Width, const SKIP: bool>(
     let (next, skip) = rest.split_at(np);
     let (stay, next, skip) = (&stay[..np], &next[..np], &skip[..np]);
 
-    for ((row, out), m) in log_b
-        .chunks_exact(n)
-        .zip(b.chunks_exact_mut(n))
-        .zip(shift.iter_mut())
-    {
-        let mx = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        *m = mx;
-        for (o, l) in out.iter_mut().zip(row) {
-            *o = (l - mx).exp();
-        }
-    }
-
-    // Forward, normalised per frame: α̂_t = α_t / Π c.
-    alpha[0] = b[0];
-    alpha[1..n].iter_mut().for_each(|a| *a = 0.0);
+    // Forward, normalised per frame: α̂_t = α_t / Π c. Each frame's shifted emissions are
+    // exponentiated just before its step: the exp calls do not depend on the recursion, so
+    // the CPU overlaps them with its dependency chain (sum → 1/c → next frame).
     let mut ll = 0.0;
     for t in 0..t_len {
-        if t > 0 {
+        let row = &log_b[t * n..(t + 1) * n];
+        let bt = &mut b[t * n..(t + 1) * n];
+        let mx = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        shift[t] = mx;
+        for (o, l) in bt.iter_mut().zip(row) {
+            *o = (l - mx).exp();
+        }
+        let bt = &b[t * n..(t + 1) * n];
+        if t == 0 {
+            alpha[0] = bt[0];
+            alpha[1..n].iter_mut().for_each(|a| *a = 0.0);
+        } else {
             let (prev, cur) = alpha[(t - 1) * n..(t + 1) * n].split_at_mut(n);
             let (prev, cur) = (&prev[..n], &mut cur[..n]);
-            let bt = &b[t * n..(t + 1) * n];
             cur[0] = prev[0] * stay[0] * bt[0];
             if n > 1 {
                 cur[1] = (prev[1] * stay[1] + prev[0] * next[0]) * bt[1];
@@ -186,36 +186,73 @@ fn run<W: Width, const SKIP: bool>(
         ll += c.ln() + shift[t];
     }
 
-    // Backward with the same scales; w_{t+1} = b_{t+1} ⊙ β̂_{t+1}, kept for the ξ sums.
+    // Backward with the same scales, and in the same sweep, as soon as β̂_t is known:
+    // γ_t(i) = α̂_t(i) β̂_t(i) / Σ_i α̂_t(i) β̂_t(i), stored state-major, and the terms
+    // ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1} on the diagonals, stored per
+    // frame in `terms` and summed afterwards in ascending t (the order of a forward sweep,
+    // so the sums do not depend on this loop running backwards).
+    let gamma = &mut counts.gamma[..tn];
+    let k_diag = if SKIP { 3 } else { 2 };
+    let row_len = k_diag * n;
+    grow(terms, t_len * row_len);
+    let terms = &mut terms[..t_len * row_len];
+    let gamma_at = |t: usize, alpha: &[f64], beta: &[f64], gamma: &mut [f64]| -> bool {
+        let a_row = &alpha[t * n..(t + 1) * n];
+        let b_row = &beta[t * n..(t + 1) * n];
+        let z: f64 = a_row.iter().zip(b_row).map(|(a, b)| a * b).sum();
+        if !(z > 1e-290 && z.is_finite()) {
+            return false;
+        }
+        let inv = 1.0 / z;
+        for i in 0..n {
+            gamma[i * t_len + t] = a_row[i] * b_row[i] * inv;
+        }
+        true
+    };
     beta[tn - n..].iter_mut().for_each(|v| *v = 1.0);
-    let mut finite = true;
+    if !gamma_at(t_len - 1, alpha, beta, gamma) {
+        return None;
+    }
     for t in (0..t_len - 1).rev() {
         let (cur, nb) = beta[t * n..(t + 2) * n].split_at_mut(n);
         let (cur, nb) = (&mut cur[..n], &nb[..n]);
         let bn = &b[(t + 1) * n..(t + 2) * n];
-        let wn = &mut w[(t + 1) * np..(t + 2) * np];
+        // w_{t+1} = b_{t+1} ⊙ β̂_{t+1}, zero-padded past N.
+        let mut wn = [0.0; MAX_PADDED];
+        let wn: &mut [f64] = if np <= MAX_PADDED {
+            &mut wn[..np]
+        } else {
+            let w = &mut w[..np];
+            w.iter_mut().for_each(|v| *v = 0.0);
+            w
+        };
         for j in 0..n {
             wn[j] = bn[j] * nb[j];
         }
-        wn[n] = 0.0;
-        wn[n + 1] = 0.0;
         let wn = &wn[..np];
         let inv = 1.0 / scale[t + 1];
         for i in 0..n {
             let s = stay[i] * wn[i] + next[i] * wn[i + 1];
             let s = if SKIP { s + skip[i] * wn[i + 2] } else { s };
-            let v = s * inv;
-            finite &= v.is_finite();
-            cur[i] = v;
+            cur[i] = s * inv;
+        }
+        // A non-finite β̂ makes z non-finite below, so it is caught there.
+        if !gamma_at(t, alpha, beta, gamma) {
+            return None;
+        }
+        let a_row = &alpha[t * n..(t + 1) * n];
+        let tr = &mut terms[t * row_len..(t + 1) * row_len];
+        let (t0, rest) = tr.split_at_mut(n);
+        let (t1, t2) = rest.split_at_mut(n);
+        for i in 0..n {
+            let ai = a_row[i] * inv;
+            t0[i] = ai * stay[i] * wn[i];
+            t1[i] = ai * next[i] * wn[i + 1];
+            if SKIP {
+                t2[i] = ai * skip[i] * wn[i + 2];
+            }
         }
     }
-    if !finite {
-        return None;
-    }
-
-    // γ_t(i) = α̂_t(i) β̂_t(i) / Σ_i α̂_t(i) β̂_t(i), stored state-major;
-    // ξ_t(i,j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}, summed on the diagonals.
-    let gamma = &mut counts.gamma[..tn];
     let (x0, rest) = counts.xi.split_at_mut(np);
     let (x1, x2) = rest.split_at_mut(np);
     let (x0, x1, x2) = (&mut x0[..n], &mut x1[..n], &mut x2[..n]);
@@ -223,27 +260,14 @@ fn run<W: Width, const SKIP: bool>(
         .chain(x1.iter_mut())
         .chain(x2.iter_mut())
         .for_each(|v| *v = 0.0);
-    for t in 0..t_len {
-        let a_row = &alpha[t * n..(t + 1) * n];
-        let b_row = &beta[t * n..(t + 1) * n];
-        let z: f64 = a_row.iter().zip(b_row).map(|(a, b)| a * b).sum();
-        if !(z > 1e-290 && z.is_finite()) {
-            return None;
-        }
-        let inv = 1.0 / z;
+    for tr in terms.chunks_exact(row_len).take(t_len - 1) {
+        let (t0, rest) = tr.split_at(n);
+        let (t1, t2) = rest.split_at(n);
         for i in 0..n {
-            gamma[i * t_len + t] = a_row[i] * b_row[i] * inv;
-        }
-        if t + 1 < t_len {
-            let wn = &w[(t + 1) * np..(t + 2) * np];
-            let inv_c = 1.0 / scale[t + 1];
-            for i in 0..n {
-                let ai = a_row[i] * inv_c;
-                x0[i] += ai * stay[i] * wn[i];
-                x1[i] += ai * next[i] * wn[i + 1];
-                if SKIP {
-                    x2[i] += ai * skip[i] * wn[i + 2];
-                }
+            x0[i] += t0[i];
+            x1[i] += t1[i];
+            if SKIP {
+                x2[i] += t2[i];
             }
         }
     }
