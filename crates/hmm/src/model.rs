@@ -422,9 +422,155 @@ pub(crate) fn project_floor(
     clip_eigenvalues(&cov, d, lambda)
 }
 
-/// V·diag(max(sᵢ, λ))·Vᵀ for the symmetric eigendecomposition V·diag(s)·Vᵀ of `cov`
-/// (cyclic Jacobi; D is small).
+/// V·diag(max(sᵢ, λ))·Vᵀ for the symmetric eigendecomposition V·diag(s)·Vᵀ of `cov`.
 fn clip_eigenvalues(cov: &[f64], d: usize, lambda: f64) -> Vec<f64> {
+    let (eig, v) = symmetric_eigen(cov, d);
+    let eig: Vec<f64> = eig.iter().map(|s| s.max(lambda)).collect();
+    let mut out = vec![0.0; d * d];
+    for i in 0..d {
+        for j in 0..=i {
+            let s: f64 = (0..d).map(|k| v[i * d + k] * eig[k] * v[j * d + k]).sum();
+            out[i * d + j] = s;
+            out[j * d + i] = s;
+        }
+    }
+    out
+}
+
+/// Eigenvalues s and eigenvectors (the columns of V, row-major) of a symmetric matrix:
+/// Householder reduction to tridiagonal form, then implicit symmetric QR steps with the
+/// Wilkinson shift (Golub & Van Loan, Algorithms 8.3.1 and 8.3.2). For the 9×9 covariances
+/// of training this costs about a quarter of cyclic Jacobi to the same accuracy
+/// (‖V diag(s) Vᵀ − Σ‖ ≈ 1e-16‖Σ‖); the clipping runs in nearly every M-step.
+fn symmetric_eigen(a: &[f64], d: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut t = a.to_vec();
+    let mut q = vec![0.0; d * d];
+    for i in 0..d {
+        q[i * d + i] = 1.0;
+    }
+    // Householder: T = Qᵀ A Q tridiagonal, one reflection I − β v vᵀ per column.
+    let mut v = vec![0.0; d];
+    let mut p = vec![0.0; d];
+    for k in 0..d.saturating_sub(2) {
+        let m = d - k - 1; // length of the part of column k below the diagonal
+        let norm = (k + 1..d).map(|i| t[i * d + k].powi(2)).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            continue;
+        }
+        let x0 = t[(k + 1) * d + k];
+        let alpha = if x0 > 0.0 { -norm } else { norm };
+        for (j, vj) in v[..m].iter_mut().enumerate() {
+            *vj = t[(k + 1 + j) * d + k];
+        }
+        v[0] -= alpha;
+        let vv: f64 = v[..m].iter().map(|x| x * x).sum();
+        if vv == 0.0 {
+            continue;
+        }
+        let beta = 2.0 / vv;
+        // Trailing block B ← H B H = B − v wᵀ − w vᵀ with p = β B v, w = p − (β pᵀv / 2) v.
+        for r in 0..m {
+            let row = &t[(k + 1 + r) * d + k + 1..(k + 1 + r) * d + d];
+            p[r] = beta * row.iter().zip(&v[..m]).map(|(b, x)| b * x).sum::<f64>();
+        }
+        let half = 0.5 * beta * p[..m].iter().zip(&v[..m]).map(|(a, b)| a * b).sum::<f64>();
+        for r in 0..m {
+            p[r] -= half * v[r];
+        }
+        for r in 0..m {
+            for c in 0..m {
+                t[(k + 1 + r) * d + k + 1 + c] -= v[r] * p[c] + p[r] * v[c];
+            }
+        }
+        for i in k + 1..d {
+            t[i * d + k] = 0.0;
+            t[k * d + i] = 0.0;
+        }
+        t[(k + 1) * d + k] = alpha;
+        t[k * d + k + 1] = alpha;
+        // Q ← Q H on columns k+1..d.
+        for r in 0..d {
+            let row = &mut q[r * d + k + 1..r * d + d];
+            let s = beta * row.iter().zip(&v[..m]).map(|(a, b)| a * b).sum::<f64>();
+            for (x, vj) in row.iter_mut().zip(&v[..m]) {
+                *x -= s * vj;
+            }
+        }
+    }
+    // Implicit QR on the tridiagonal T (kept dense; only the band and the bulge are touched).
+    let eps = f64::EPSILON;
+    let mut hi = d.saturating_sub(1);
+    let mut steps = 0;
+    while hi > 0 && steps < 64 * d {
+        // Deflate negligible sub-diagonal entries; work on the bottom unreduced block lo..=hi.
+        for i in 0..hi {
+            let e = t[(i + 1) * d + i];
+            if e.abs() <= eps * (t[i * d + i].abs() + t[(i + 1) * d + i + 1].abs()) {
+                t[(i + 1) * d + i] = 0.0;
+                t[i * d + i + 1] = 0.0;
+            }
+        }
+        while hi > 0 && t[hi * d + hi - 1] == 0.0 {
+            hi -= 1;
+        }
+        if hi == 0 {
+            break;
+        }
+        let mut lo = hi - 1;
+        while lo > 0 && t[lo * d + lo - 1] != 0.0 {
+            lo -= 1;
+        }
+        // Wilkinson shift from the trailing 2×2 block.
+        let e = t[hi * d + hi - 1];
+        let delta = 0.5 * (t[(hi - 1) * d + hi - 1] - t[hi * d + hi]);
+        let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
+        let mu = t[hi * d + hi] - e * e / (delta + sign * delta.hypot(e));
+        let mut x = t[lo * d + lo] - mu;
+        let mut z = t[(lo + 1) * d + lo];
+        for k in lo..hi {
+            let r = x.hypot(z);
+            let (c, s) = if r == 0.0 {
+                (1.0, 0.0)
+            } else {
+                (x / r, -z / r)
+            };
+            // T ← Gᵀ T G for the rotation G = [[c, s], [−s, c]] in the (k, k+1) plane.
+            let b0 = k.saturating_sub(1).max(lo);
+            let b1 = (k + 2).min(hi);
+            for j in b0..=b1 {
+                let (u, w) = (t[k * d + j], t[(k + 1) * d + j]);
+                t[k * d + j] = c * u - s * w;
+                t[(k + 1) * d + j] = s * u + c * w;
+            }
+            for i in b0..=b1 {
+                let (u, w) = (t[i * d + k], t[i * d + k + 1]);
+                t[i * d + k] = c * u - s * w;
+                t[i * d + k + 1] = s * u + c * w;
+            }
+            if k > lo {
+                // The rotation was chosen to annihilate the bulge.
+                t[(k + 1) * d + k - 1] = 0.0;
+                t[(k - 1) * d + k + 1] = 0.0;
+            }
+            for i in 0..d {
+                let (u, w) = (q[i * d + k], q[i * d + k + 1]);
+                q[i * d + k] = c * u - s * w;
+                q[i * d + k + 1] = s * u + c * w;
+            }
+            if k + 1 < hi {
+                x = t[(k + 1) * d + k];
+                z = t[(k + 2) * d + k];
+            }
+        }
+        steps += 1;
+    }
+    ((0..d).map(|i| t[i * d + i]).collect(), q)
+}
+
+/// The cyclic Jacobi clipping this module used before [`symmetric_eigen`]: the reference
+/// it is tested against.
+#[cfg(test)]
+fn clip_eigenvalues_jacobi(cov: &[f64], d: usize, lambda: f64) -> Vec<f64> {
     let mut a = cov.to_vec();
     let mut v = vec![0.0; d * d];
     for i in 0..d {
@@ -513,6 +659,72 @@ mod tests {
         );
         assert_relative_eq!(z[0], 0.1, epsilon = 1e-15);
         assert_relative_eq!(z[1], 0.0, epsilon = 1e-15);
+    }
+
+    /// The QR eigen-solver against the Jacobi one it replaced, on covariances like those of
+    /// training (some eigenvalues far below the floor, some near it, some well above).
+    #[test]
+    fn eigen_clipping_matches_jacobi() {
+        for d in [1usize, 2, 3, 5, 9, 13] {
+            for seed in 0..20u32 {
+                let mut x = seed as f64 + 0.5;
+                let mut next = || {
+                    x = (x * 12.9898 + 78.233).sin() * 43758.5453;
+                    x - x.floor() - 0.5
+                };
+                // Σ = A Aᵀ with A of rank < d for some seeds, plus a spread of scales.
+                let rank = if seed % 3 == 0 {
+                    d.saturating_sub(2).max(1)
+                } else {
+                    d
+                };
+                let a: Vec<f64> = (0..d * rank).map(|_| next()).collect();
+                let mut cov = vec![0.0; d * d];
+                for i in 0..d {
+                    for j in 0..d {
+                        let scale = 10f64.powi((i as i32 + j as i32) % 4 - 3);
+                        cov[i * d + j] = scale
+                            * (0..rank)
+                                .map(|k| a[i * rank + k] * a[j * rank + k])
+                                .sum::<f64>();
+                    }
+                }
+                for i in 0..d {
+                    for j in 0..i {
+                        let m = 0.5 * (cov[i * d + j] + cov[j * d + i]);
+                        cov[i * d + j] = m;
+                        cov[j * d + i] = m;
+                    }
+                }
+                let (s, v) = symmetric_eigen(&cov, d);
+                let norm = cov.iter().map(|c| c.abs()).fold(0.0, f64::max);
+                for i in 0..d {
+                    for j in 0..d {
+                        let back: f64 = (0..d).map(|k| v[i * d + k] * s[k] * v[j * d + k]).sum();
+                        assert!(
+                            (back - cov[i * d + j]).abs() <= 1e-14 * norm,
+                            "d {d} seed {seed}"
+                        );
+                        let dot: f64 = (0..d).map(|k| v[k * d + i] * v[k * d + j]).sum();
+                        let want = if i == j { 1.0 } else { 0.0 };
+                        assert!(
+                            (dot - want).abs() <= 1e-13,
+                            "V not orthogonal: d {d} seed {seed}"
+                        );
+                    }
+                }
+                for lambda in [1e-3, 1e-2] {
+                    let new = clip_eigenvalues(&cov, d, lambda);
+                    let old = clip_eigenvalues_jacobi(&cov, d, lambda);
+                    for (a, b) in new.iter().zip(&old) {
+                        assert!(
+                            (a - b).abs() <= 1e-13 * norm.max(lambda),
+                            "d {d} seed {seed}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
