@@ -41,7 +41,13 @@ fn a_source_started_after_every_ready_signal_reaches_every_subscriber_from_its_f
         .unwrap()
     };
     // More nodes than a data service has publishers (4): every node of a run signals.
-    let names = ["consumer-a", "consumer-b", "consumer-c", "consumer-d", "consumer-e"];
+    let names = [
+        "consumer-a",
+        "consumer-b",
+        "consumer-c",
+        "consumer-d",
+        "consumer-e",
+    ];
     let handles: Vec<_> = names.iter().map(|n| consumer(n)).collect();
     let mut waited = 0;
     while !watch.pending(&names).unwrap().is_empty() {
