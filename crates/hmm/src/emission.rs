@@ -25,29 +25,43 @@ use crate::{CovarianceType, Gaussian};
 /// Frames evaluated together: one AVX-512 register of f64.
 pub(crate) const LANES: usize = 8;
 
-type Block = [f64; LANES];
+pub(crate) type Block = [f64; LANES];
+
+/// Where a block's emissions go.
+pub(crate) struct Out<'a> {
+    /// ln b_k(x_t), T×N.
+    pub(crate) log_b: &'a mut [f64],
+    /// For the scaled E-step: b_k(x_t) / max_j b_j(x_t) (T×N) and ln max_j b_j(x_t) (T).
+    pub(crate) scaled: Option<(&'a mut [f64], &'a mut [f64])>,
+    /// Scratch: one block of ln b per state (N blocks).
+    pub(crate) tile: &'a mut Vec<Block>,
+}
 
 crate::simd::multiversion!(
-    /// Fills `log_b[t·N + k]` = ln b_k(x_t) for the frames of `data` (frame-major, `d`
-    /// values per frame).
-    pub(crate) fn emissions(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64])
+    /// Fills `out` for the frames of `data` (frame-major, `d` values per frame).
+    pub(crate) fn emissions(states: &[Gaussian], data: &[f64], d: usize, out: Out<'_>)
         => emissions_portable
 );
 
-/// The kernel, written once; inlined into each instruction-set copy of [`emissions`]. Dimensions up to 12 get a copy with D known at
-/// compile time (fully unrolled triangle, block held in registers).
+/// The kernel, written once; inlined into each instruction-set copy of [`emissions`].
+/// Dimensions up to 12 get a copy with D known at compile time (fully unrolled triangle,
+/// block held in registers).
 #[inline(always)]
-fn emissions_portable(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64]) {
+fn emissions_portable(states: &[Gaussian], data: &[f64], d: usize, mut out: Out<'_>) {
+    let n = states.len();
+    if out.tile.len() < n {
+        out.tile.resize(n, [0.0; LANES]);
+    }
     macro_rules! fixed {
         ($($n:literal)*) => {
             match d {
-                $($n => return blocks::<$n>(states, data, log_b),)*
+                $($n => return blocks::<$n>(states, data, &mut out),)*
                 _ => {}
             }
         };
     }
     fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
-    blocks_dyn(states, data, d, log_b);
+    blocks_dyn(states, data, d, &mut out);
 }
 
 /// Transposes frames t0..t0+LANES (zero past the end) into `x`.
@@ -68,47 +82,79 @@ fn gather(data: &[f64], d: usize, t0: usize, x: &mut [Block]) -> usize {
 }
 
 #[inline(always)]
-fn blocks<const D: usize>(states: &[Gaussian], data: &[f64], log_b: &mut [f64]) {
-    let n = states.len();
+fn blocks<const D: usize>(states: &[Gaussian], data: &[f64], out: &mut Out<'_>) {
     let t_len = data.len() / D;
     let mut x = [[0.0; LANES]; D];
     for t0 in (0..t_len).step_by(LANES) {
         let lanes = gather(data, D, t0, &mut x);
-        let out = &mut log_b[t0 * n..(t0 + lanes) * n];
-        for (k, g) in states.iter().enumerate() {
+        for (g, tile) in states.iter().zip(out.tile.iter_mut()) {
             let m = match g.kind() {
                 CovarianceType::Full => maha_full::<D>(g.inv_chol_packed(), g.whitened_mean(), &x),
                 CovarianceType::Diagonal => maha_diag(g.inv_chol_packed(), g.whitened_mean(), &x),
             };
-            store(out, n, k, g.log_norm(), &m);
+            log_density(g.log_norm(), &m, tile);
         }
+        store(out, states.len(), t0, lanes);
     }
 }
 
 /// [`blocks`] for a dimension only known at run time (D > 12).
 #[inline(always)]
-fn blocks_dyn(states: &[Gaussian], data: &[f64], d: usize, log_b: &mut [f64]) {
-    let n = states.len();
+fn blocks_dyn(states: &[Gaussian], data: &[f64], d: usize, out: &mut Out<'_>) {
     let t_len = data.len() / d;
     let mut x = vec![[0.0; LANES]; d];
     for t0 in (0..t_len).step_by(LANES) {
         let lanes = gather(data, d, t0, &mut x);
-        let out = &mut log_b[t0 * n..(t0 + lanes) * n];
-        for (k, g) in states.iter().enumerate() {
+        for (g, tile) in states.iter().zip(out.tile.iter_mut()) {
             let m = match g.kind() {
                 CovarianceType::Full => maha_full_dyn(g.inv_chol_packed(), g.whitened_mean(), &x),
                 CovarianceType::Diagonal => maha_diag(g.inv_chol_packed(), g.whitened_mean(), &x),
             };
-            store(out, n, k, g.log_norm(), &m);
+            log_density(g.log_norm(), &m, tile);
         }
+        store(out, states.len(), t0, lanes);
     }
 }
 
-/// Writes ln b_k = c − m/2 for the block's frames (rows of `out`, N values each).
+/// ln b = c − m/2 per lane.
 #[inline(always)]
-fn store(out: &mut [f64], n: usize, k: usize, log_norm: f64, m: &Block) {
-    for (row, m) in out.chunks_exact_mut(n).zip(m) {
-        row[k] = log_norm - 0.5 * m;
+fn log_density(log_norm: f64, m: &Block, out: &mut Block) {
+    for l in 0..LANES {
+        out[l] = log_norm - 0.5 * m[l];
+    }
+}
+
+/// Writes the block's rows of `log_b` (and of `b` and `shift`) from `out.tile`. The
+/// per-frame maximum and the exponentials are taken across the lanes (frames), state by
+/// state in ascending order, exactly as a per-frame loop would.
+#[inline(always)]
+fn store(out: &mut Out<'_>, n: usize, t0: usize, lanes: usize) {
+    let tile = &out.tile[..n];
+    let rows = &mut out.log_b[t0 * n..(t0 + lanes) * n];
+    for (k, lb) in tile.iter().enumerate() {
+        for (row, v) in rows.chunks_exact_mut(n).zip(lb) {
+            row[k] = *v;
+        }
+    }
+    let Some((b, shift)) = out.scaled.as_mut() else {
+        return;
+    };
+    let mut mx = [f64::NEG_INFINITY; LANES];
+    for lb in tile {
+        for l in 0..LANES {
+            mx[l] = mx[l].max(lb[l]);
+        }
+    }
+    shift[t0..t0 + lanes].copy_from_slice(&mx[..lanes]);
+    let rows = &mut b[t0 * n..(t0 + lanes) * n];
+    for (k, lb) in tile.iter().enumerate() {
+        let mut e = [0.0; LANES];
+        for l in 0..LANES {
+            e[l] = crate::simd::exp_nonpositive(lb[l] - mx[l]);
+        }
+        for (row, v) in rows.chunks_exact_mut(n).zip(&e) {
+            row[k] = *v;
+        }
     }
 }
 
@@ -218,12 +264,33 @@ mod tests {
                 .map(|i| (i as f64 * 0.77).cos() * 1.3)
                 .collect();
             let n = states.len();
+            let mut tile = Vec::new();
             let mut log_b = vec![f64::NAN; t_len * n + 1];
-            emissions(&states, &data, d, &mut log_b);
+            let (mut b, mut shift) = (vec![f64::NAN; t_len * n + 1], vec![f64::NAN; t_len + 1]);
+            let out = Out {
+                log_b: &mut log_b,
+                scaled: Some((&mut b, &mut shift)),
+                tile: &mut tile,
+            };
+            emissions(&states, &data, d, out);
             assert!(log_b[t_len * n].is_nan(), "wrote past the last frame");
+            assert!(b[t_len * n].is_nan() && shift[t_len].is_nan());
             let mut portable = vec![f64::NAN; t_len * n];
-            emissions_portable(&states, &data, d, &mut portable);
+            let out = Out {
+                log_b: &mut portable,
+                scaled: None,
+                tile: &mut tile,
+            };
+            emissions_portable(&states, &data, d, out);
             assert_eq!(&log_b[..t_len * n], &portable[..], "dispatch changed bits");
+            for t in 0..t_len {
+                let row = &log_b[t * n..(t + 1) * n];
+                let mx = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!(shift[t], mx);
+                for k in 0..n {
+                    assert_relative_eq!(b[t * n + k], (row[k] - mx).exp(), max_relative = 1e-15);
+                }
+            }
             let mut scratch = vec![0.0; d];
             for t in 0..t_len {
                 for (k, g) in states.iter().enumerate() {

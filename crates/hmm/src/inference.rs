@@ -43,6 +43,8 @@ pub struct Workspace {
     /// Buffers of the scaled E-step, and its ξ sums on the three diagonals.
     pub(crate) fb: crate::scaled::Buffers,
     pub(crate) xi: Vec<f64>,
+    /// One block of emissions per state (see [`crate::emission`]).
+    pub(crate) tile: Vec<crate::emission::Block>,
     /// The sequence transposed to dimension-major (D×T), for the M-step sums.
     pub(crate) cols: Vec<f64>,
     /// γ, state-major (N×T).
@@ -104,12 +106,27 @@ impl Hmm {
         let n = self.n_states();
         let t_len = seq.len();
         ws.prepare(t_len, n, self.dim);
-        crate::emission::emissions(
-            &self.states,
-            seq.as_flat(),
-            self.dim,
-            &mut ws.log_b[..t_len * n],
-        );
+        let out = crate::emission::Out {
+            log_b: &mut ws.log_b[..t_len * n],
+            scaled: None,
+            tile: &mut ws.tile,
+        };
+        crate::emission::emissions(&self.states, seq.as_flat(), self.dim, out);
+    }
+
+    /// [`Hmm::emissions`], plus the shifted emissions and their shifts of the scaled E-step
+    /// in `ws.fb`.
+    fn emissions_scaled(&self, seq: &Sequence, ws: &mut Workspace) {
+        let n = self.n_states();
+        let t_len = seq.len();
+        ws.prepare(t_len, n, self.dim);
+        let (b, shift) = ws.fb.emission_buffers(t_len, n);
+        let out = crate::emission::Out {
+            log_b: &mut ws.log_b[..t_len * n],
+            scaled: Some((b, shift)),
+            tile: &mut ws.tile,
+        };
+        crate::emission::emissions(&self.states, seq.as_flat(), self.dim, out);
     }
 
     /// Fills `ws.cols` with the sequence transposed to dimension-major (D×T), the layout of
@@ -286,7 +303,7 @@ impl Hmm {
         stats: &mut crate::train::Stats,
         gamma_out: Option<&mut Vec<f64>>,
     ) -> f64 {
-        self.emissions(seq, ws);
+        self.emissions_scaled(seq, ws);
         self.transpose_into_cols(seq, ws);
         match self.e_step_scaled(seq, ws, stats) {
             Some(ll) => {
@@ -326,7 +343,6 @@ impl Hmm {
         }
         let skip = self.config.topology == crate::Topology::LeftToRightSkip;
         let Workspace {
-            log_b,
             fb,
             gamma,
             xi,
@@ -337,7 +353,7 @@ impl Hmm {
             gamma: &mut gamma[..tn],
             xi: &mut xi[..],
         };
-        let ll = crate::scaled::forward_backward(&log_b[..tn], &self.trans, n, skip, fb, counts)?;
+        let ll = crate::scaled::forward_backward(t_len, &self.trans, n, skip, fb, counts)?;
         for (k, x) in xi.chunks_exact(n + 2).take(3).enumerate() {
             for i in 0..n - k.min(n) {
                 stats.trans[i * n + i + k] += x[i];

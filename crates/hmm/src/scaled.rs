@@ -68,11 +68,21 @@ pub(crate) struct Counts<'a> {
     pub(crate) xi: &'a mut [f64],
 }
 
-/// Runs the scaled recursion over `log_b` (T×N) with the row-major N×N `trans` and fills
-/// `counts`; returns ln P(O), or `None` if a normaliser underflows or overflows (the caller
-/// then falls back to log space; `counts` may be partly written).
+impl Buffers {
+    /// `b` and `shift` sized for T frames, for the emission pass to fill.
+    pub(crate) fn emission_buffers(&mut self, t_len: usize, n: usize) -> (&mut [f64], &mut [f64]) {
+        grow(&mut self.b, t_len * n);
+        grow(&mut self.shift, t_len);
+        (&mut self.b[..t_len * n], &mut self.shift[..t_len])
+    }
+}
+
+/// Runs the scaled recursion over T frames with the row-major N×N `trans` and fills
+/// `counts`; `buf.b` and `buf.shift` must hold the frames' shifted emissions (see
+/// [`Buffers::emission_buffers`]). Returns ln P(O), or `None` if a normaliser underflows or
+/// overflows (the caller then falls back to log space; `counts` may be partly written).
 pub(crate) fn forward_backward(
-    log_b: &[f64],
+    t_len: usize,
     trans: &[f64],
     n: usize,
     skip: bool,
@@ -82,17 +92,17 @@ pub(crate) fn forward_backward(
     macro_rules! fixed {
         ($($k:literal)*) => {
             match (n, skip) {
-                $(($k, false) => return run::<_, false>(Fixed::<$k>, log_b, trans, buf, counts),)*
-                $(($k, true) => return run::<_, true>(Fixed::<$k>, log_b, trans, buf, counts),)*
+                $(($k, false) => return run::<_, false>(Fixed::<$k>, t_len, trans, buf, counts),)*
+                $(($k, true) => return run::<_, true>(Fixed::<$k>, t_len, trans, buf, counts),)*
                 _ => {}
             }
         };
     }
     fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
     if skip {
-        run::<_, true>(Dynamic(n), log_b, trans, buf, counts)
+        run::<_, true>(Dynamic(n), t_len, trans, buf, counts)
     } else {
-        run::<_, false>(Dynamic(n), log_b, trans, buf, counts)
+        run::<_, false>(Dynamic(n), t_len, trans, buf, counts)
     }
 }
 
@@ -105,19 +115,16 @@ fn grow(v: &mut Vec<f64>, len: usize) {
 #[inline(always)]
 fn run<W: Width, const SKIP: bool>(
     width: W,
-    log_b: &[f64],
+    t_len: usize,
     trans: &[f64],
     buf: &mut Buffers,
     counts: Counts<'_>,
 ) -> Option<f64> {
     let n = width.n();
     let np = n + 2;
-    let t_len = log_b.len() / n;
     let tn = t_len * n;
-    grow(&mut buf.b, tn);
     grow(&mut buf.alpha, tn);
     grow(&mut buf.beta, tn);
-    grow(&mut buf.shift, t_len);
     grow(&mut buf.scale, t_len);
     grow(&mut buf.w, np);
     grow(&mut buf.diag, 3 * np);
@@ -131,8 +138,8 @@ fn run<W: Width, const SKIP: bool>(
         terms,
         diag,
     } = buf;
-    let (b, alpha, beta) = (&mut b[..tn], &mut alpha[..tn], &mut beta[..tn]);
-    let (shift, scale) = (&mut shift[..t_len], &mut scale[..t_len]);
+    let (b, alpha, beta) = (&b[..tn], &mut alpha[..tn], &mut beta[..tn]);
+    let (shift, scale) = (&shift[..t_len], &mut scale[..t_len]);
     for (k, d) in diag.chunks_exact_mut(np).take(3).enumerate() {
         for (i, v) in d.iter_mut().enumerate() {
             *v = if i + k < n { trans[i * n + i + k] } else { 0.0 };
@@ -142,18 +149,9 @@ fn run<W: Width, const SKIP: bool>(
     let (next, skip) = rest.split_at(np);
     let (stay, next, skip) = (&stay[..np], &next[..np], &skip[..np]);
 
-    // Forward, normalised per frame: α̂_t = α_t / Π c. Each frame's shifted emissions are
-    // exponentiated just before its step: the exp calls do not depend on the recursion, so
-    // the CPU overlaps them with its dependency chain (sum → 1/c → next frame).
+    // Forward, normalised per frame: α̂_t = α_t / Π c.
     let mut ll = 0.0;
     for t in 0..t_len {
-        let row = &log_b[t * n..(t + 1) * n];
-        let bt = &mut b[t * n..(t + 1) * n];
-        let mx = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        shift[t] = mx;
-        for (o, l) in bt.iter_mut().zip(row) {
-            *o = (l - mx).exp();
-        }
         let bt = &b[t * n..(t + 1) * n];
         if t == 0 {
             alpha[0] = bt[0];
