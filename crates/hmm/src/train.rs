@@ -215,6 +215,66 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// additions of different c overlap instead of waiting on one chain.
 #[inline(always)]
 fn dots(a: &[f64], xs: &[&[f64]; MAX_INTERLEAVED], count: usize) -> [f64; MAX_INTERLEAVED] {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: the running CPU supports AVX (checked just above).
+        return unsafe { dots_avx(a, xs, count) };
+    }
+    dots_portable(a, xs, count)
+}
+
+/// [`dots`] with the four accumulators of each c in one AVX register. Left to itself the
+/// compiler vectorises the portable version across c instead (pairs of c per register,
+/// with shuffles), which is several times slower. Same operations, same order: the result
+/// is bit-identical to [`dots_portable`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn dots_avx(a: &[f64], xs: &[&[f64]; MAX_INTERLEAVED], count: usize) -> [f64; MAX_INTERLEAVED] {
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    let len = a.len();
+    let (a4, a_tail) = a.as_chunks::<4>();
+    let mut x4: [&[[f64; 4]]; MAX_INTERLEAVED] = [&[]; MAX_INTERLEAVED];
+    for (o, x) in x4.iter_mut().zip(xs).take(count) {
+        *o = &x[..len].as_chunks::<4>().0[..a4.len()];
+    }
+    let load = |v: &[f64; 4]| -> __m256d {
+        // SAFETY: `v` is four initialised f64; the load is unaligned.
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    };
+    let mut acc = [_mm256_setzero_pd(); MAX_INTERLEAVED];
+    for (k, g) in a4.iter().enumerate() {
+        let g = load(g);
+        crate::simd::unroll12!(C, {
+            if C < count {
+                acc[C] = _mm256_add_pd(acc[C], _mm256_mul_pd(g, load(&x4[C][k])));
+            }
+        });
+    }
+    let mut out = [0.0; MAX_INTERLEAVED];
+    crate::simd::unroll12!(C, {
+        if C < count {
+            let mut tail = 0.0;
+            for (x, y) in a_tail.iter().zip(&xs[C][len - a_tail.len()..len]) {
+                tail += x * y;
+            }
+            let mut v = [0.0; 4];
+            // SAFETY: `v` has room for four f64.
+            unsafe { _mm256_storeu_pd(v.as_mut_ptr(), acc[C]) };
+            out[C] = (v[0] + v[1]) + (v[2] + v[3]) + tail;
+        }
+    });
+    out
+}
+
+/// [`dots`] for any CPU.
+#[inline(always)]
+fn dots_portable(
+    a: &[f64],
+    xs: &[&[f64]; MAX_INTERLEAVED],
+    count: usize,
+) -> [f64; MAX_INTERLEAVED] {
     let len = a.len();
     let (a4, a_tail) = a.as_chunks::<4>();
     let mut acc = [[0.0f64; 4]; MAX_INTERLEAVED];
@@ -472,6 +532,7 @@ mod tests {
             }
             for count in 1..=MAX_INTERLEAVED {
                 let got = dots(&a, &xs, count);
+                assert_eq!(got, dots_portable(&a, &xs, count));
                 for c in 0..count {
                     assert_eq!(
                         got[c].to_bits(),
