@@ -524,11 +524,13 @@ fn symmetric_eigen(a: &[f64], d: usize) -> (Vec<f64>, Vec<f64>) {
         let e = t[hi * d + hi - 1];
         let delta = 0.5 * (t[(hi - 1) * d + hi - 1] - t[hi * d + hi]);
         let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
-        let mu = t[hi * d + hi] - e * e / (delta + sign * delta.hypot(e));
+        // sqrt(x² + z²) rather than hypot (a libm call, 2% of training): the entries are
+        // covariances, nowhere near the range where the squares could overflow.
+        let mu = t[hi * d + hi] - e * e / (delta + sign * (delta * delta + e * e).sqrt());
         let mut x = t[lo * d + lo] - mu;
         let mut z = t[(lo + 1) * d + lo];
         for k in lo..hi {
-            let r = x.hypot(z);
+            let r = (x * x + z * z).sqrt();
             let (c, s) = if r == 0.0 {
                 (1.0, 0.0)
             } else {
