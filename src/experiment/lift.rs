@@ -20,12 +20,14 @@ pub(crate) const DEMOS: usize = 25;
 pub(crate) const ITERATIONS: u32 = 40;
 
 /// How many of the 25 lifts are two-handed: Binomial(25, 1/3) from the seed, kept within
-/// 5..=10 so the prior always favours one-handed lifting (DESIGN.md "The teacher's mix makes
-/// the prior") while the mix still varies from seed to seed.
+/// 5..=8 so that one-handed lifts (17–20) outnumber them at least two to one and the prior
+/// favours one-handed lifting even when the one-handed demonstrations split over two HMMs —
+/// the premise of the paper's experiment (DESIGN.md "The teacher's mix makes the prior") —
+/// while the mix still varies from seed to seed.
 pub(crate) fn two_handed_count(seed: u64) -> usize {
     let mut rng = imitation::SplitMix64::new(seed ^ 0x4C49_4654);
     let n = (0..DEMOS).filter(|_| rng.next_f64() < 1.0 / 3.0).count();
-    n.clamp(5, 10)
+    n.clamp(5, 8)
 }
 
 /// The teacher's script: watch mode, the 25 lifts in a seeded order by the three instructors
@@ -542,7 +544,7 @@ mod tests {
                 .filter(|k| **k == ActionKind::LiftTwoHands)
                 .count();
             assert_eq!(two, two_handed_count(seed));
-            assert!((5..=10).contains(&two), "seed {seed}: {two}");
+            assert!((5..=8).contains(&two), "seed {seed}: {two}");
             counts.push(two);
             let s = script(seed);
             assert!(matches!(s[s.len() - 2], Step::CaptureGoal));

@@ -40,6 +40,9 @@ enum Which {
     /// §IV-C, Fig. 5: two instructors show the one-hand pickup at two speeds each; all four
     /// must be classified as one action, and their Viterbi paths are drawn.
     Instructors(Common),
+    /// push, lift and instructors one after the other (the README's figures:
+    /// `experiment all --out docs/figures --no-log`).
+    All(Common),
 }
 
 /// Options every experiment shares.
@@ -56,9 +59,14 @@ pub(crate) struct Common {
     /// not depend on it.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
     pub(crate) jobs: u64,
-    /// Write the figures (PNG and SVG), the MCAP log and the JSON result of each seed here.
+    /// Write the figures (PNG and SVG), the MCAP log, the model database and the JSON result
+    /// of each seed here.
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
+    /// With `--out`: write only the figures and the JSON, not the MCAP log (a lift's is
+    /// about 55 MB) and the database.
+    #[arg(long, requires = "out")]
+    pub(crate) no_log: bool,
     /// Print the result as one JSON object (with `--seeds`: the per-seed results and the
     /// distribution).
     #[arg(long)]
@@ -103,20 +111,21 @@ pub(crate) fn run_pipeline(
     let script = session::kinds(&steps);
     let prefix = session::unique_prefix(&None);
     let run_dir = session::run_dir(&prefix)?;
+    let temp_db = || std::env::temp_dir().join(format!("hoapimit-{prefix}.db"));
     let (db, log, keep_db) = match &c.out {
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            (
-                dir.join(format!("{name}-seed{seed}.db")),
-                Some(dir.join(format!("{name}-seed{seed}.mcap"))),
-                true,
-            )
+            if c.no_log {
+                (temp_db(), None, false)
+            } else {
+                (
+                    dir.join(format!("{name}-seed{seed}.db")),
+                    Some(dir.join(format!("{name}-seed{seed}.mcap"))),
+                    true,
+                )
+            }
         }
-        None => (
-            std::env::temp_dir().join(format!("hoapimit-{prefix}.db")),
-            None,
-            false,
-        ),
+        None => (temp_db(), None, false),
     };
     if db.exists() {
         std::fs::remove_file(&db).with_context(|| format!("replacing {}", db.display()))?;
@@ -335,18 +344,27 @@ fn run_seeds<R: Serialize + Send, S: Serialize + std::fmt::Display>(
     Ok(())
 }
 
+fn instructors_seeds(c: &Common) -> Result<()> {
+    run_seeds(
+        c,
+        "instructors",
+        instructors::run,
+        instructors::show,
+        instructors::sweep,
+    )
+}
+
 /// `hoapimit experiment`.
 pub(crate) fn run(args: &ExperimentArgs) -> Result<()> {
     match &args.which {
         Which::Push(c) => run_seeds(c, "push", push::run, push::show, push::sweep),
         Which::Lift(c) => run_seeds(c, "lift", lift::run, lift::show, lift::sweep),
-        Which::Instructors(c) => run_seeds(
-            c,
-            "instructors",
-            instructors::run,
-            instructors::show,
-            instructors::sweep,
-        ),
+        Which::Instructors(c) => instructors_seeds(c),
+        Which::All(c) => {
+            run_seeds(c, "push", push::run, push::show, push::sweep)?;
+            run_seeds(c, "lift", lift::run, lift::show, lift::sweep)?;
+            instructors_seeds(c)
+        }
     }
 }
 

@@ -130,7 +130,7 @@ impl Figure for ForwardMapFigure {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
-            .x_label_formatter(&|v| format!("{:.0}", sign * v))
+            .x_label_formatter(&|v| format!("{:.0}", sign * v + 0.0))
             .light_line_style(WHITE.mix(0.0))
             .label_style(("sans-serif", 15))
             .draw()?;
@@ -306,7 +306,8 @@ impl Figure for BarsFigure {
             .iter()
             .flat_map(|p| p.bars.iter().flat_map(|b| [b.1, b.2]))
             .fold(0.0f64, f64::min);
-        let low = (low * 1.1).min(-1.0);
+        // Room below the longest bar for the legend.
+        let low = (low * 1.4).min(-1.0);
         let areas = root.split_evenly((1, self.panels.len().max(1)));
         for (panel, area) in self.panels.iter().zip(areas.iter()) {
             let n = panel.bars.len().max(1);
@@ -315,30 +316,22 @@ impl Figure for BarsFigure {
                 .margin(10)
                 .x_label_area_size(40)
                 .y_label_area_size(56)
-                .build_cartesian_2d(0.0..(n as f64), low..0.0)?;
-            let labels: Vec<String> = panel.bars.iter().map(|b| b.0.clone()).collect();
+                .build_cartesian_2d(0.0..(n as f64), low..(-0.1 * low))?;
             chart
                 .configure_mesh()
                 .disable_x_mesh()
-                .x_labels(n + 1)
-                .x_label_formatter(&|v| {
-                    let i = (*v - 0.5).round();
-                    if i >= 0.0 && ((*v - 0.5) - i).abs() < 1e-6 {
-                        labels.get(i as usize).cloned().unwrap_or_default()
-                    } else {
-                        String::new()
-                    }
-                })
+                .x_labels(0)
                 .y_desc("log likelihood")
                 .label_style(("sans-serif", 14))
                 .draw()?;
-            // Ticks at the bar centres.
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_labels(0)
-                .y_labels(0)
-                .draw()?;
+            // Action names above their pair of bars (which hang from zero).
+            chart.draw_series(panel.bars.iter().enumerate().map(|(i, b)| {
+                Text::new(
+                    b.0.clone(),
+                    (i as f64 + 0.1, -0.07 * low),
+                    ("sans-serif", 13),
+                )
+            }))?;
             for (i, (_, prior, forward)) in panel.bars.iter().enumerate() {
                 let x = i as f64;
                 chart.draw_series([

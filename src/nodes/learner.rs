@@ -154,7 +154,10 @@ struct Node<'a> {
     last_target: [f64; 9],
     reset_requested: bool,
     mimic_pose: Option<[f64; 9]>,
-    stamp: Stamper,
+    /// One sequence per topic, so that a gap in any of them means a lost message.
+    stamp_recognition: Stamper,
+    stamp_decision: Stamper,
+    stamp_update: Stamper,
     decision: Option<(u32, bayes_selector::ActionScore, Vec<ScoreRow>)>,
     last_segment: Option<imitation::SegmentClosed>,
     attempts: u32,
@@ -311,9 +314,11 @@ impl Node<'_> {
             match o {
                 Output::Recognition(r) => {
                     let eps = self.learner.model().config().gesture_db().epsilon();
-                    ports
-                        .recognition
-                        .send(&wire_recognition(self.stamp.stamp(t), &r, eps))?;
+                    ports.recognition.send(&wire_recognition(
+                        self.stamp_recognition.stamp(t),
+                        &r,
+                        eps,
+                    ))?;
                 }
                 Output::SegmentClosed(c) => {
                     self.report.segments.push(SegmentRow {
@@ -331,7 +336,7 @@ impl Node<'_> {
                 Output::Decision(d) => {
                     ports
                         .decisions
-                        .send(&wire_decision(self.stamp.stamp(t), &d))?;
+                        .send(&wire_decision(self.stamp_decision.stamp(t), &d))?;
                     let all = d
                         .scores
                         .iter()
@@ -412,7 +417,7 @@ impl Node<'_> {
     fn model_update(&mut self, ports: &Ports, t: u64, u: &imitation::ModelUpdate) -> Result<()> {
         use imitation::ModelUpdate as U;
         let mut m = pipeline::ModelUpdate {
-            header: self.stamp.stamp(t),
+            header: self.stamp_update.stamp(t),
             action_id: NONE_ID,
             log_likelihood_per_frame: f64::NAN,
             ..pipeline::ModelUpdate::ZERO
@@ -681,7 +686,9 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         last_target: scene.robot.rest_pose,
         reset_requested: false,
         mimic_pose: None,
-        stamp: Stamper::new(SOURCE_LEARNER),
+        stamp_recognition: Stamper::new(SOURCE_LEARNER),
+        stamp_decision: Stamper::new(SOURCE_LEARNER),
+        stamp_update: Stamper::new(SOURCE_LEARNER),
         decision: None,
         last_segment: None,
         attempts: 0,
