@@ -29,8 +29,9 @@ pub(crate) type Block = [f64; LANES];
 
 /// Where a block's emissions go.
 pub(crate) struct Out<'a> {
-    /// ln b_k(x_t), T×N.
-    pub(crate) log_b: &'a mut [f64],
+    /// ln b_k(x_t), T×N, if wanted (the scaled E-step only needs them when it falls back
+    /// to log space, and then recomputes them).
+    pub(crate) log_b: Option<&'a mut [f64]>,
     /// For the scaled E-step: b_k(x_t) / max_j b_j(x_t) (T×N) and ln max_j b_j(x_t) (T).
     pub(crate) scaled: Option<(&'a mut [f64], &'a mut [f64])>,
     /// Scratch: one block of ln b per state (N blocks).
@@ -130,10 +131,12 @@ fn log_density(log_norm: f64, m: &Block, out: &mut Block) {
 #[inline(always)]
 fn store(out: &mut Out<'_>, n: usize, t0: usize, lanes: usize) {
     let tile = &out.tile[..n];
-    let rows = &mut out.log_b[t0 * n..(t0 + lanes) * n];
-    for (k, lb) in tile.iter().enumerate() {
-        for (row, v) in rows.chunks_exact_mut(n).zip(lb) {
-            row[k] = *v;
+    if let Some(log_b) = out.log_b.as_mut() {
+        let rows = &mut log_b[t0 * n..(t0 + lanes) * n];
+        for (k, lb) in tile.iter().enumerate() {
+            for (row, v) in rows.chunks_exact_mut(n).zip(lb) {
+                row[k] = *v;
+            }
         }
     }
     let Some((b, shift)) = out.scaled.as_mut() else {
@@ -268,7 +271,7 @@ mod tests {
             let mut log_b = vec![f64::NAN; t_len * n + 1];
             let (mut b, mut shift) = (vec![f64::NAN; t_len * n + 1], vec![f64::NAN; t_len + 1]);
             let out = Out {
-                log_b: &mut log_b,
+                log_b: Some(&mut log_b),
                 scaled: Some((&mut b, &mut shift)),
                 tile: &mut tile,
             };
@@ -277,7 +280,7 @@ mod tests {
             assert!(b[t_len * n].is_nan() && shift[t_len].is_nan());
             let mut portable = vec![f64::NAN; t_len * n];
             let out = Out {
-                log_b: &mut portable,
+                log_b: Some(&mut portable),
                 scaled: None,
                 tile: &mut tile,
             };

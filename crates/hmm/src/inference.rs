@@ -107,22 +107,22 @@ impl Hmm {
         let t_len = seq.len();
         ws.prepare(t_len, n, self.dim);
         let out = crate::emission::Out {
-            log_b: &mut ws.log_b[..t_len * n],
+            log_b: Some(&mut ws.log_b[..t_len * n]),
             scaled: None,
             tile: &mut ws.tile,
         };
         crate::emission::emissions(&self.states, seq.as_flat(), self.dim, out);
     }
 
-    /// [`Hmm::emissions`], plus the shifted emissions and their shifts of the scaled E-step
-    /// in `ws.fb`.
+    /// The shifted emissions and their shifts of the scaled E-step, in `ws.fb` (not
+    /// `ws.log_b`: see [`Hmm::e_step`]).
     fn emissions_scaled(&self, seq: &Sequence, ws: &mut Workspace) {
         let n = self.n_states();
         let t_len = seq.len();
         ws.prepare(t_len, n, self.dim);
         let (b, shift) = ws.fb.emission_buffers(t_len, n);
         let out = crate::emission::Out {
-            log_b: &mut ws.log_b[..t_len * n],
+            log_b: None,
             scaled: Some((b, shift)),
             tile: &mut ws.tile,
         };
@@ -314,6 +314,8 @@ impl Hmm {
             }
             None => {
                 stats.fallbacks += 1;
+                // The scaled pass left ln b unwritten; the same kernel recomputes it.
+                self.emissions(seq, ws);
                 let ll = self.e_step_log(seq, ws, stats);
                 if let Some(g) = gamma_out {
                     collect_gamma(ws, seq.len(), self.n_states(), g);
@@ -426,6 +428,46 @@ fn collect_gamma(ws: &Workspace, t_len: usize, n: usize, out: &mut Vec<f64>) {
     for i in 0..n {
         for t in 0..t_len {
             out[t * n + i] = ws.gamma[i * t_len + t];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CovarianceFloor, HmmConfig};
+    use approx::assert_relative_eq;
+
+    /// A sequence whose scaled forward normaliser underflows (c₁ ≈ 1e-300) must fall back to
+    /// log space with freshly computed ln b, and agree with the log-space forward score.
+    #[test]
+    fn underflowing_scaled_e_step_falls_back_to_log_space() {
+        let cfg = HmmConfig::builder()
+            .n_states(2)
+            .floor(CovarianceFloor::None)
+            .build()
+            .unwrap();
+        let trans = vec![vec![1.0 - 1e-300, 1e-300], vec![0.0, 1.0]];
+        let hmm = Hmm::from_parameters(
+            cfg,
+            &trans,
+            &[vec![0.0], vec![100.0]],
+            &[vec![1.0], vec![1.0]],
+        )
+        .unwrap();
+        let seq = Sequence::from_frames(&[[0.0], [100.0], [100.0]]).unwrap();
+        let mut ws = Workspace::new();
+        let mut stats = crate::train::Stats::new(2, 1);
+        let mut gamma = Vec::new();
+        let ll = hmm.e_step(&seq, &mut ws, &mut stats, Some(&mut gamma));
+        assert_eq!(
+            stats.fallbacks, 1,
+            "the scaled pass should have underflowed"
+        );
+        assert_relative_eq!(ll, hmm.log_likelihood(&seq).unwrap(), max_relative = 1e-12);
+        // The only likely path: state 0, then state 1 twice.
+        for (g, want) in gamma.iter().zip([1.0, 0.0, 0.0, 1.0, 0.0, 1.0]) {
+            assert_relative_eq!(*g, want, epsilon = 1e-12);
         }
     }
 }

@@ -227,7 +227,9 @@ impl Hmm {
                 }
             }
         }
-        let global = global_covariance(sequences, d);
+        // Only needed for a state without frames (sequences shorter than N); its D² work per
+        // frame is a few percent of a whole fit.
+        let global = counts.contains(&0).then(|| global_covariance(sequences, d));
         let fill = interpolate_missing(&mut means);
         let mut cov_out = Vec::with_capacity(n);
         for k in 0..n {
@@ -243,7 +245,7 @@ impl Hmm {
                 }
                 full
             } else {
-                global.clone()
+                global.clone().unwrap_or_default()
             };
             for i in 0..d {
                 c[i * d + i] += config.init_ridge;
