@@ -129,21 +129,6 @@ impl Hmm {
         crate::emission::emissions(&self.states, seq.as_flat(), self.dim, out);
     }
 
-    /// Fills `ws.cols` with the sequence transposed to dimension-major (D×T), the layout of
-    /// the M-step sums.
-    fn transpose_into_cols(&self, seq: &Sequence, ws: &mut Workspace) {
-        let d = self.dim;
-        let t_len = seq.len();
-        if ws.cols.len() < d * t_len {
-            ws.cols.resize(d * t_len, 0.0);
-        }
-        for (t, x) in seq.frames().enumerate() {
-            for (j, v) in x.iter().enumerate() {
-                ws.cols[j * t_len + t] = *v;
-            }
-        }
-    }
-
     /// ln P(O | model), summed over all state paths (hmmlearn's `score`).
     pub fn log_likelihood(&self, seq: &Sequence) -> Result<f64> {
         self.log_likelihood_with(seq, &mut Workspace::new())
@@ -290,22 +275,46 @@ impl Hmm {
         let mut ws = Workspace::new();
         let mut stats = crate::train::Stats::new(self.n_states(), self.dim);
         let mut gamma = Vec::new();
-        let ll = self.e_step(seq, &mut ws, &mut stats, Some(&mut gamma));
+        let ll = self.e_step(seq, None, &mut ws, &mut stats, Some(&mut gamma));
         Ok((gamma, ll))
     }
 
     /// E-step for one sequence: accumulates expected counts into `stats` and returns ln P(O).
     /// Tries the scaled recursion first and falls back to log space if it underflows.
+    /// `cols` is the sequence transposed to dimension-major (D×T, see [`transpose`]), which
+    /// training computes once per fit rather than once per iteration; `None` transposes
+    /// into the workspace.
     pub(crate) fn e_step(
         &self,
         seq: &Sequence,
+        cols: Option<&[f64]>,
         ws: &mut Workspace,
         stats: &mut crate::train::Stats,
         gamma_out: Option<&mut Vec<f64>>,
     ) -> f64 {
         self.emissions_scaled(seq, ws);
-        self.transpose_into_cols(seq, ws);
-        match self.e_step_scaled(seq, ws, stats) {
+        let mut own = std::mem::take(&mut ws.cols);
+        let cols = match cols {
+            Some(c) => c,
+            None => {
+                transpose(seq, &mut own);
+                &own[..]
+            }
+        };
+        let ll = self.e_step_with_cols(seq, cols, ws, stats, gamma_out);
+        ws.cols = own;
+        ll
+    }
+
+    fn e_step_with_cols(
+        &self,
+        seq: &Sequence,
+        cols: &[f64],
+        ws: &mut Workspace,
+        stats: &mut crate::train::Stats,
+        gamma_out: Option<&mut Vec<f64>>,
+    ) -> f64 {
+        match self.e_step_scaled(seq, cols, ws, stats) {
             Some(ll) => {
                 if let Some(g) = gamma_out {
                     collect_gamma(ws, seq.len(), self.n_states(), g);
@@ -316,7 +325,7 @@ impl Hmm {
                 stats.fallbacks += 1;
                 // The scaled pass left ln b unwritten; the same kernel recomputes it.
                 self.emissions(seq, ws);
-                let ll = self.e_step_log(seq, ws, stats);
+                let ll = self.e_step_log(seq, cols, ws, stats);
                 if let Some(g) = gamma_out {
                     collect_gamma(ws, seq.len(), self.n_states(), g);
                 }
@@ -331,6 +340,7 @@ impl Hmm {
     fn e_step_scaled(
         &self,
         seq: &Sequence,
+        cols: &[f64],
         ws: &mut Workspace,
         stats: &mut crate::train::Stats,
     ) -> Option<f64> {
@@ -344,13 +354,7 @@ impl Hmm {
             ws.xi.resize(3 * (n + 2), 0.0);
         }
         let skip = self.config.topology == crate::Topology::LeftToRightSkip;
-        let Workspace {
-            fb,
-            gamma,
-            xi,
-            cols,
-            ..
-        } = ws;
+        let Workspace { fb, gamma, xi, .. } = ws;
         let counts = crate::scaled::Counts {
             gamma: &mut gamma[..tn],
             xi: &mut xi[..],
@@ -371,6 +375,7 @@ impl Hmm {
     fn e_step_log(
         &self,
         seq: &Sequence,
+        cols: &[f64],
         ws: &mut Workspace,
         stats: &mut crate::train::Stats,
     ) -> f64 {
@@ -387,7 +392,6 @@ impl Hmm {
             alpha,
             beta,
             gamma,
-            cols,
             ..
         } = ws;
         let mut row = vec![0.0; n];
@@ -419,6 +423,20 @@ impl Hmm {
         stats.log_likelihood += ll;
         stats.sequences += 1;
         ll
+    }
+}
+
+/// Writes `seq` transposed to dimension-major (D×T) into `out`, the layout of the M-step
+/// sums.
+pub(crate) fn transpose(seq: &Sequence, out: &mut Vec<f64>) {
+    let d = seq.dim();
+    let t_len = seq.len();
+    out.clear();
+    out.resize(d * t_len, 0.0);
+    for (t, x) in seq.frames().enumerate() {
+        for (j, v) in x.iter().enumerate() {
+            out[j * t_len + t] = *v;
+        }
     }
 }
 
@@ -459,7 +477,7 @@ mod tests {
         let mut ws = Workspace::new();
         let mut stats = crate::train::Stats::new(2, 1);
         let mut gamma = Vec::new();
-        let ll = hmm.e_step(&seq, &mut ws, &mut stats, Some(&mut gamma));
+        let ll = hmm.e_step(&seq, None, &mut ws, &mut stats, Some(&mut gamma));
         assert_eq!(
             stats.fallbacks, 1,
             "the scaled pass should have underflowed"

@@ -308,6 +308,9 @@ fn dots_portable(
     out
 }
 
+/// One E-step work unit: sequences with their dimension-major copies.
+type Chunk<'a, 's> = &'a [(&'s Sequence, &'a [f64])];
+
 /// Sequences per E-step work unit.
 const E_STEP_CHUNK: usize = 4;
 
@@ -337,7 +340,21 @@ impl Hmm {
         };
         // Sequences are processed in fixed chunks whose statistics are merged in chunk order,
         // so the rounding, and hence every parameter, is the same for any thread count.
-        let chunks: Vec<&[&Sequence]> = sequences.chunks(E_STEP_CHUNK).collect();
+        // Each sequence is transposed once for all iterations (the M-step sums' layout).
+        let transposed: Vec<Vec<f64>> = sequences
+            .iter()
+            .map(|s| {
+                let mut c = Vec::new();
+                crate::inference::transpose(s, &mut c);
+                c
+            })
+            .collect();
+        let items: Vec<(&Sequence, &[f64])> = sequences
+            .iter()
+            .zip(&transposed)
+            .map(|(s, c)| (*s, c.as_slice()))
+            .collect();
+        let chunks: Vec<Chunk<'_, '_>> = items.chunks(E_STEP_CHUNK).collect();
         let threads = self.config.threads.min(chunks.len()).max(1);
         let mut chunk_stats = vec![blank.clone(); chunks.len()];
         let mut workspaces = vec![Workspace::new(); threads];
@@ -408,16 +425,16 @@ impl Hmm {
     /// E-step over every chunk, on up to `workspaces.len()` threads.
     fn e_step_chunks(
         &self,
-        chunks: &[&[&Sequence]],
+        chunks: &[Chunk<'_, '_>],
         chunk_stats: &mut [Stats],
         workspaces: &mut [Workspace],
     ) {
         for st in chunk_stats.iter_mut() {
             st.clear();
         }
-        let run = |chunk: &[&Sequence], st: &mut Stats, ws: &mut Workspace| {
-            for s in chunk {
-                self.e_step(s, ws, st, None);
+        let run = |chunk: Chunk<'_, '_>, st: &mut Stats, ws: &mut Workspace| {
+            for (s, cols) in chunk {
+                self.e_step(s, Some(cols), ws, st, None);
             }
         };
         if workspaces.len() <= 1 {
@@ -429,7 +446,7 @@ impl Hmm {
         }
         let t = workspaces.len();
         std::thread::scope(|scope| {
-            let mut per_thread: Vec<Vec<(&[&Sequence], &mut Stats)>> =
+            let mut per_thread: Vec<Vec<(Chunk<'_, '_>, &mut Stats)>> =
                 (0..t).map(|_| Vec::new()).collect();
             for (k, (c, st)) in chunks.iter().zip(chunk_stats.iter_mut()).enumerate() {
                 per_thread[k % t].push((c, st));
