@@ -23,12 +23,27 @@
 //! - **command** thread — subscribes to `robot_command` and records arrival − capture. It
 //!   waits on events in both modes (`FRAME_LATENCY_SPIN_RECEIVER=1` makes it spin in spin
 //!   mode too: two spinners on this 2-core machine starve the publisher process).
+//!
+//! **Real-time tuning** (opt-in: `cargo bench --bench frame_latency -- --rt`, or
+//! `FRAME_LATENCY_RT=1`): what a robotics deployment would do on a shared machine. Every
+//! process locks its memory (`mlockall(MCL_CURRENT | MCL_FUTURE)`); the frame thread runs
+//! `SCHED_FIFO` (priority 80) pinned to CPU 1; the publisher process and the command thread
+//! run `SCHED_FIFO` (priority 70) pinned to CPU 0, so the stage never shares its core with
+//! the frames' producer. In spin mode the frame thread is pinned but stays `SCHED_OTHER`: a
+//! spinning FIFO thread is throttled by the kernel's RT-bandwidth limit (50 ms a second). Needs root or `CAP_SYS_NICE` + `CAP_IPC_LOCK`; a refused call is
+//! an error, not a silent fallback. Without it everything runs under the default scheduler.
+//!
+//! A counting global allocator records how many heap allocations the frame thread makes
+//! while it handles frames (receive → command sent); the `allocs` column reports them.
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::sync::mpsc;
 use std::time::Duration;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 
 use anyhow::{Context, Result, anyhow, bail};
 use hmm::{Hmm, HmmConfig, OnlineRecognizer, Sequence};
@@ -51,6 +66,130 @@ const SOURCE: u32 = 1;
 const ENV_FRAMES: &str = "FRAME_LATENCY_FRAMES";
 /// Env: publishing rate.
 const ENV_RATE: &str = "FRAME_LATENCY_RATE_HZ";
+/// Env: real-time tuning (`1`), also set by `--rt` and passed on to the publisher process.
+const ENV_RT: &str = "FRAME_LATENCY_RT";
+
+// ---------------------------------------------------------------- allocation counting
+
+thread_local! {
+    /// Heap allocations (alloc, alloc_zeroed, realloc) made by the current thread.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// The system allocator, counting allocations per thread.
+struct CountingAlloc;
+
+// SAFETY: every call is forwarded unchanged to `System`; the counter is a const-initialised
+// thread-local without a destructor, so touching it never allocates or re-enters.
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded with the caller's guarantees.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn thread_allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
+
+// ---------------------------------------------------------------- real-time tuning
+
+fn rt_requested() -> bool {
+    std::env::args().any(|a| a == "--rt") || std::env::var(ENV_RT).is_ok_and(|v| v == "1")
+}
+
+/// SCHED_FIFO, CPU pinning and memory locking through the C library std already links.
+#[cfg(target_os = "linux")]
+mod rt {
+    use anyhow::{Result, bail};
+    use std::io;
+
+    #[repr(C)]
+    struct SchedParam {
+        sched_priority: i32,
+    }
+    const SCHED_FIFO: i32 = 1;
+    const MCL_CURRENT: i32 = 1;
+    const MCL_FUTURE: i32 = 2;
+    /// glibc's `cpu_set_t`: 1024 bits.
+    type CpuSet = [u64; 16];
+
+    unsafe extern "C" {
+        fn sched_setscheduler(pid: i32, policy: i32, param: *const SchedParam) -> i32;
+        fn sched_setaffinity(pid: i32, size: usize, mask: *const CpuSet) -> i32;
+        fn mlockall(flags: i32) -> i32;
+    }
+
+    /// Locks the process's current and future pages in RAM (no page faults later).
+    pub(super) fn lock_memory() -> Result<()> {
+        // SAFETY: plain syscall wrapper, no pointers.
+        if unsafe { mlockall(MCL_CURRENT | MCL_FUTURE) } != 0 {
+            bail!("mlockall: {}", io::Error::last_os_error());
+        }
+        Ok(())
+    }
+
+    /// Pins the calling thread to `cpu` and, with `Some(priority)`, makes it SCHED_FIFO.
+    pub(super) fn make_current_thread_rt(priority: Option<i32>, cpu: usize) -> Result<()> {
+        let mut set: CpuSet = [0; 16];
+        set[cpu / 64] |= 1 << (cpu % 64);
+        // SAFETY: pid 0 is the calling thread; `set` outlives the call and has the size given.
+        if unsafe { sched_setaffinity(0, std::mem::size_of::<CpuSet>(), &set) } != 0 {
+            bail!(
+                "sched_setaffinity(cpu {cpu}): {}",
+                io::Error::last_os_error()
+            );
+        }
+        let Some(priority) = priority else {
+            return Ok(());
+        };
+        let param = SchedParam {
+            sched_priority: priority,
+        };
+        // SAFETY: pid 0 is the calling thread; `param` outlives the call.
+        if unsafe { sched_setscheduler(0, SCHED_FIFO, &param) } != 0 {
+            bail!(
+                "sched_setscheduler(SCHED_FIFO {priority}): {}",
+                io::Error::last_os_error()
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+mod rt {
+    use anyhow::{Result, bail};
+    pub(super) fn lock_memory() -> Result<()> {
+        bail!("real-time tuning is implemented for Linux only")
+    }
+    pub(super) fn make_current_thread_rt(_: Option<i32>, _: usize) -> Result<()> {
+        bail!("real-time tuning is implemented for Linux only")
+    }
+}
+
+/// CPU of the frame thread under `--rt`.
+const RT_STAGE_CPU: usize = 1;
+/// CPU of the publisher process and the command thread under `--rt`.
+const RT_IO_CPU: usize = 0;
 
 fn asset(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
@@ -75,6 +214,10 @@ fn env_u64(name: &str, default: u64) -> Result<u64> {
 fn bvh_publisher(ctx: &NodeContext) -> Result<()> {
     let rate = env_u64(ENV_RATE, 4_000)?.max(1);
     let count = env_u64(ENV_FRAMES, 0)?;
+    if rt_requested() {
+        rt::lock_memory()?;
+        rt::make_current_thread_rt(Some(70), RT_IO_CPU)?;
+    }
     let bvh = clip()?;
     let frames: Vec<MocapFrame> = bvh
         .frames()
@@ -161,22 +304,44 @@ struct StageTimes {
     total_p99: u64,
     blocked: u64,
     bad: u64,
+    /// Heap allocations by the frame thread while handling frames (receive → command sent).
+    allocs: u64,
+    /// Heap allocations by the frame thread over its whole wait loop (waits included).
+    loop_allocs: u64,
+}
+
+fn rt_node_error(ctx: &NodeContext, e: anyhow::Error) -> pipeline::Error {
+    pipeline::Error::NodeFailed {
+        node: ctx.name().to_string(),
+        detail: format!("real-time tuning: {e:#}"),
+    }
 }
 
 fn frame_node(
     ctx: &NodeContext,
     mut st: Stages,
+    expect: u64,
+    rt: bool,
     ready: mpsc::Sender<()>,
 ) -> pipeline::Result<StageTimes> {
+    if rt {
+        // A SCHED_FIFO thread that never sleeps is stopped by the kernel's RT-bandwidth limit
+        // (sched_rt_runtime_us: 50 ms of every second go to normal tasks), so in spin mode the
+        // frame thread is only pinned.
+        let fifo = (ctx.bus().config().wait_mode == WaitMode::Event).then_some(80);
+        rt::make_current_thread_rt(fifo, RT_STAGE_CPU).map_err(|e| rt_node_error(ctx, e))?;
+    }
     let frames = ctx.subscriber::<MocapFrame>()?;
     let commands = ctx.publisher::<RobotCommand>()?;
     let _ = ready.send(());
     let clock = ctx.clock().clone();
     let mut t = StageTimes::default();
-    let mut per_frame = LatencyStats::with_capacity(1 << 17);
+    let mut per_frame = LatencyStats::with_capacity(expect as usize + 1024);
     let mut pairs = Vec::with_capacity(16);
     let mut safe = [0.0; 9];
+    let loop_start = thread_allocs();
     ctx.wait_loop(&[&frames], Duration::from_millis(100), |_| {
+        let a0 = thread_allocs();
         while let Some(f) = frames.receive()? {
             let t0 = clock.now_ns();
             if f.header.sequence % st.clip_frames == 0 {
@@ -220,8 +385,10 @@ fn frame_node(
             t.total += dt;
             per_frame.record(dt);
         }
+        t.allocs += thread_allocs() - a0;
         Ok(ControlFlow::Continue(()))
     })?;
+    t.loop_allocs = thread_allocs() - loop_start;
     t.total_p99 = per_frame.summary().map_or(0, |s| s.p99_ns);
     Ok(t)
 }
@@ -236,8 +403,12 @@ fn command_node(
     ctx: &NodeContext,
     expect: u64,
     mode: WaitMode,
+    rt: bool,
     ready: mpsc::Sender<()>,
 ) -> pipeline::Result<Received> {
+    if rt {
+        rt::make_current_thread_rt(Some(70), RT_IO_CPU).map_err(|e| rt_node_error(ctx, e))?;
+    }
     let commands =
         ctx.subscriber_with::<RobotCommand>(mode, ctx.bus().config().subscriber_buffer)?;
     let _ = ready.send(());
@@ -279,7 +450,7 @@ fn spin_receiver() -> bool {
     std::env::var("FRAME_LATENCY_SPIN_RECEIVER").is_ok_and(|v| v == "1")
 }
 
-fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64) -> Result<ModeResult> {
+fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64, rt: bool) -> Result<ModeResult> {
     let stages = build_stages()?;
     let bus = Bus::new(
         BusConfig::new(BusConfig::unique_prefix("frame"))
@@ -294,9 +465,12 @@ fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64) -> Result<ModeResult> {
     } else {
         WaitMode::Event
     };
-    let receiver =
-        sup.spawn_thread("command", move |ctx| command_node(ctx, frames, rx_mode, tx))?;
-    let frame = sup.spawn_thread("frame", move |ctx| frame_node(ctx, stages, ready_tx))?;
+    let receiver = sup.spawn_thread("command", move |ctx| {
+        command_node(ctx, frames, rx_mode, rt, tx)
+    })?;
+    let frame = sup.spawn_thread("frame", move |ctx| {
+        frame_node(ctx, stages, frames, rt, ready_tx)
+    })?;
     for _ in 0..2 {
         ready_rx
             .recv_timeout(Duration::from_secs(10))
@@ -305,7 +479,8 @@ fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64) -> Result<ModeResult> {
     let exe = std::env::current_exe().context("locating the bench executable")?;
     let mut cmd = Command::new(exe);
     cmd.env(ENV_RATE, rate_hz.to_string())
-        .env(ENV_FRAMES, frames.to_string());
+        .env(ENV_FRAMES, frames.to_string())
+        .env(ENV_RT, if rt { "1" } else { "0" });
     let mut child = sup.spawn_process("bvh-publisher", cmd)?;
     // The receiver ends by itself (last frame, or 3 s without commands); a publisher that
     // dies is reported.
@@ -365,6 +540,10 @@ fn parent() -> Result<()> {
     if frames == 0 {
         bail!("{ENV_FRAMES} must be at least 1");
     }
+    let rt = rt_requested();
+    if rt {
+        rt::lock_memory().context("--rt")?;
+    }
     println!(
         "full frame: publisher process (CMU 115_02 skeleton frames) -> retarget -> recognise \
          ({MODELS} HMMs) -> guard -> robot command received; {frames} frames per mode at \
@@ -379,7 +558,17 @@ fn parent() -> Result<()> {
         }
     );
     println!(
-        "{:<6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6} | {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}",
+        "scheduling: {}",
+        if rt {
+            "REAL-TIME (--rt): mlockall in both processes; frame thread SCHED_FIFO 80 on CPU 1 \
+             (spin mode: pinned only); \
+             publisher process and command thread SCHED_FIFO 70 on CPU 0"
+        } else {
+            "default (SCHED_OTHER, no pinning, no memory locking; --rt for the tuned setup)"
+        }
+    );
+    println!(
+        "{:<6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6} | {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}",
         "mode",
         "frames",
         "p50 µs",
@@ -394,18 +583,19 @@ fn parent() -> Result<()> {
         "stage",
         "stage p99",
         "blocked",
+        "allocs",
     );
     let mut failed = Vec::new();
     for mode in [WaitMode::Event, WaitMode::Spin] {
         let name = format!("{mode:?}").to_lowercase();
-        match run_mode(mode, frames, rate) {
+        match run_mode(mode, frames, rate, rt) {
             Ok(r) => {
                 let s = r.summary;
                 let n = r.stages.frames.max(1) as f64;
                 let mean = |ns: u64| ns as f64 / n / 1e3;
                 println!(
                     "{:<6} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>8.3}% {:>6} | {:>7.2}µs \
-                     {:>7.2}µs {:>7.2}µs {:>7.2}µs {:>7.1}µs {:>8}",
+                     {:>7.2}µs {:>7.2}µs {:>7.2}µs {:>7.1}µs {:>8} {:>7}",
                     name,
                     s.count,
                     s.p50_ns as f64 / 1e3,
@@ -420,7 +610,15 @@ fn parent() -> Result<()> {
                     mean(r.stages.total),
                     r.stages.total_p99 as f64 / 1e3,
                     r.stages.blocked,
+                    r.stages.allocs,
                 );
+                if r.stages.loop_allocs != r.stages.allocs {
+                    println!(
+                        "{name}: the frame thread's wait loop allocated {} time(s) in all \
+                         (setup of the wait included)",
+                        r.stages.loop_allocs
+                    );
+                }
                 if r.stages.bad > 0 {
                     println!("{name}: {} frame(s) could not be retargeted", r.stages.bad);
                 }
@@ -432,7 +630,8 @@ fn parent() -> Result<()> {
         }
     }
     println!(
-        "per-stage columns: mean time inside the frame thread (stage = receive → command sent; its p99 too)"
+        "per-stage columns: mean time inside the frame thread (stage = receive → command sent; its p99 too); \
+         allocs = heap allocations by the frame thread while handling frames"
     );
     if failed.is_empty() {
         Ok(())

@@ -12,8 +12,12 @@ struct Slot {
     n: usize,
     log_trans: Vec<f64>,
     states: Vec<Gaussian>,
+    /// Transition probabilities exp(log_trans), row-major.
+    trans: Vec<f64>,
     /// ln α_t(j) − log_scale, shifted so that its maximum is 0 (−∞ for unreachable states).
     la: Vec<f64>,
+    /// exp(la[j]) (0 where it underflows), from the last normalisation.
+    ea: Vec<f64>,
     log_scale: f64,
     log_likelihood: f64,
 }
@@ -26,10 +30,43 @@ fn log_add_sorted(hi: f64, lo: f64) -> f64 {
     if d < -37.0 { hi } else { hi + d.exp().ln_1p() }
 }
 
+/// Below this, the linear-space prediction Σ_i exp(la_i) a_ij may have lost terms to
+/// underflow (each lost term is < 1e-307, so above it they change the sum by < 1e-17 of
+/// itself); the state is then predicted in log space.
+const LINEAR_MIN: f64 = 1e-290;
+
+/// ln Σ_{i=lo..=j} exp(la[i] + ln a_ij), in log space (exact however small the terms).
+#[cold]
+fn log_space_predict(s: &Slot, lo: usize, j: usize) -> f64 {
+    let n = s.n;
+    let mut hi = f64::NEG_INFINITY;
+    let mut terms = [f64::NEG_INFINITY; 3];
+    for (slot, i) in (lo..=j).enumerate() {
+        let v = s.la[i] + s.log_trans[i * n + j];
+        terms[slot] = v;
+        hi = hi.max(v);
+    }
+    if hi == f64::NEG_INFINITY {
+        return hi;
+    }
+    let mut acc = hi;
+    let mut used_hi = false;
+    for &v in &terms {
+        if v == hi && !used_hi {
+            used_hi = true;
+        } else if v != f64::NEG_INFINITY {
+            acc = log_add_sorted(acc, v);
+        }
+    }
+    acc
+}
+
 /// An incremental forward filter over every model of a database, fed one frame at a time.
 ///
-/// Each frame costs one Gaussian evaluation per *reachable* state per model and no
-/// allocation: all buffers are sized when the recogniser is built. The forward variables
+/// Each frame costs one Gaussian evaluation, one logarithm and one exponential per
+/// *reachable* state per model and no allocation: all buffers are sized when the recogniser
+/// is built. The transition step runs in linear space on the cached exp(ln α) and falls back
+/// to log space for a state whose predicted mass is too small for that to be exact. The forward variables
 /// are kept in log space, shifted so that their maximum is zero, so the filter is exact
 /// however badly a model explains the motion: a probability-space filter would lose a state
 /// whose mass fell below 1e-308 of the others even when a later frame makes it dominant.
@@ -65,9 +102,11 @@ impl OnlineRecognizer {
             slots.push(Slot {
                 id,
                 n,
+                trans: h.log_trans.iter().map(|v| v.exp()).collect(),
                 log_trans: h.log_trans.clone(),
                 states: h.states().to_vec(),
                 la: vec![f64::NEG_INFINITY; n],
+                ea: vec![0.0; n],
                 log_scale: 0.0,
                 log_likelihood: 0.0,
             });
@@ -113,6 +152,7 @@ impl OnlineRecognizer {
     pub fn reset(&mut self) {
         for s in &mut self.slots {
             s.la.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
+            s.ea.iter_mut().for_each(|v| *v = 0.0);
             s.log_scale = 0.0;
             s.log_likelihood = 0.0;
         }
@@ -139,40 +179,37 @@ impl OnlineRecognizer {
             } else {
                 // Descending j: la[j] reads la[j−2..=j] before they are overwritten.
                 for j in (0..n).rev() {
-                    let j: usize = j;
-                    let mut hi = f64::NEG_INFINITY;
-                    let mut terms = [f64::NEG_INFINITY; 3];
-                    for (slot, i) in (j.saturating_sub(2)..=j).enumerate() {
-                        let v = s.la[i] + s.log_trans[i * n + j];
-                        terms[slot] = v;
-                        hi = hi.max(v);
+                    let lo = j.saturating_sub(2);
+                    // Linear space first: Σ_i exp(la[i]) a_ij from the cached exponentials
+                    // (max la is 0, so the sum is exact to rounding unless it is tiny).
+                    let mut lin = 0.0;
+                    for i in lo..=j {
+                        lin += s.ea[i] * s.trans[i * n + j];
                     }
-                    if hi == f64::NEG_INFINITY {
-                        s.la[j] = hi;
-                        continue;
-                    }
-                    let mut acc = hi;
-                    let mut used_hi = false;
-                    for &v in &terms {
-                        if v == hi && !used_hi {
-                            used_hi = true;
-                        } else if v != f64::NEG_INFINITY {
-                            acc = log_add_sorted(acc, v);
-                        }
-                    }
-                    s.la[j] = acc + s.states[j].log_density(frame, &mut self.scratch);
+                    let pred = if lin > LINEAR_MIN {
+                        lin.ln()
+                    } else {
+                        log_space_predict(s, lo, j)
+                    };
+                    s.la[j] = if pred == f64::NEG_INFINITY {
+                        pred
+                    } else {
+                        pred + s.states[j].log_density(frame, &mut self.scratch)
+                    };
                 }
             }
             let m = s.la.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if m.is_finite() {
                 let mut sum = 0.0f64;
-                for v in s.la.iter_mut() {
+                for (v, e) in s.la.iter_mut().zip(s.ea.iter_mut()) {
                     *v -= m;
-                    sum += v.exp();
+                    *e = v.exp();
+                    sum += *e;
                 }
                 s.log_scale += m;
                 s.log_likelihood = s.log_scale + sum.ln();
             } else {
+                s.ea.iter_mut().for_each(|e| *e = 0.0);
                 s.log_likelihood = f64::NEG_INFINITY;
             }
             self.log_likelihoods[k] = s.log_likelihood;
