@@ -200,12 +200,7 @@ pub(crate) fn show(r: &InstructorsResult) {
             runs.join(" ")
         );
     }
-    for f in &r.figures {
-        println!("figure: {}", f.display());
-    }
-    if let Some(l) = &r.log {
-        println!("log: {}", l.display());
-    }
+    super::print_outputs(&r.figures, r.log.as_deref());
 }
 
 /// The distribution over seeds.

@@ -381,16 +381,12 @@ pub(crate) fn show(r: &LiftResult) {
     );
     println!("  action  hands  demonstrated                          tries  ok");
     for a in &r.actions {
-        let demo: Vec<String> = a
-            .demonstrated
-            .iter()
-            .map(|(k, n)| format!("{n}×{k}"))
-            .collect();
+        let demo = super::demo_list(&a.demonstrated);
         println!(
             "  {:>6}  {:>5}  {:<36}  {:>5}  {:>2}",
             a.action,
             a.hands.map_or("?".into(), |h| h.to_string()),
-            demo.join(", "),
+            demo,
             a.attempts,
             a.successes
         );
@@ -423,12 +419,7 @@ pub(crate) fn show(r: &LiftResult) {
             if it.success { "yes" } else { "no" }
         );
     }
-    for f in &r.figures {
-        println!("figure: {}", f.display());
-    }
-    if let Some(l) = &r.log {
-        println!("log: {}", l.display());
-    }
+    super::print_outputs(&r.figures, r.log.as_deref());
 }
 
 /// The distribution over seeds.

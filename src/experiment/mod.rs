@@ -256,6 +256,22 @@ impl std::fmt::Display for Spread {
     }
 }
 
+/// "17×lift_one_hand, 1×lift_two_hands": the scripted kinds behind an action.
+pub(crate) fn demo_list(kinds: &BTreeMap<String, usize>) -> String {
+    let parts: Vec<String> = kinds.iter().map(|(k, n)| format!("{n}×{k}")).collect();
+    parts.join(", ")
+}
+
+/// Prints where a seed's figures and log went.
+pub(crate) fn print_outputs(figures: &[PathBuf], log: Option<&Path>) {
+    for f in figures {
+        println!("figure: {}", f.display());
+    }
+    if let Some(l) = log {
+        println!("log: {}", l.display());
+    }
+}
+
 /// Writes `value` as pretty JSON to `dir/stem.json`.
 pub(crate) fn write_json(dir: &Path, stem: &str, value: &impl Serialize) -> Result<PathBuf> {
     let path = dir.join(format!("{stem}.json"));

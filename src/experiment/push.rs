@@ -206,27 +206,18 @@ pub(crate) fn show(r: &PushResult) {
     );
     println!("  action  demonstrated                        matched        n_h  mean end (cm)");
     for a in &r.actions {
-        let demo: Vec<String> = a
-            .demonstrated
-            .iter()
-            .map(|(k, n)| format!("{n}×{k}"))
-            .collect();
+        let demo = super::demo_list(&a.demonstrated);
         println!(
             "  {:>6}  {:<34}  {:<13}  {:>3}  X {:+6.2}  Y {:+6.2}",
             a.action,
-            demo.join(", "),
+            demo,
             a.matched.as_deref().unwrap_or("—"),
             a.samples,
             a.mean_end_cm[0],
             a.mean_end_cm[1]
         );
     }
-    for f in &r.figures {
-        println!("figure: {}", f.display());
-    }
-    if let Some(l) = &r.log {
-        println!("log: {}", l.display());
-    }
+    super::print_outputs(&r.figures, r.log.as_deref());
 }
 
 /// The distribution over seeds.
