@@ -3,29 +3,12 @@
 //! sweep of seeds, determinism, and the figures.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn hoapimit() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hoapimit"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+mod common;
 
-fn run_ok(args: &[&str]) -> Output {
-    let out = hoapimit().args(args).output().expect("hoapimit runs");
-    assert!(
-        out.status.success(),
-        "hoapimit {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn json(out: &Output) -> Value {
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
+use common::{hoapimit, json, run_ok};
 
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 5000)
@@ -51,13 +34,12 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
-#[test]
-fn push_finds_three_actions_and_labels_all_90_on_at_least_9_of_10_seeds() {
-    let dir = tempfile::tempdir().unwrap();
-    let out_dir = dir.path().display().to_string();
-    let out = run_ok(&[
+/// `experiment NAME` over seeds 1–10, two at a time, figures and JSON into `dir`.
+fn sweep_of_ten(name: &str, dir: &Path) -> Value {
+    let out_dir = dir.display().to_string();
+    json(&run_ok(&[
         "experiment",
-        "push",
+        name,
         "--seeds",
         "10",
         "--jobs",
@@ -66,8 +48,13 @@ fn push_finds_three_actions_and_labels_all_90_on_at_least_9_of_10_seeds() {
         "--out",
         &out_dir,
         "--no-log",
-    ]);
-    let v = json(&out);
+    ]))
+}
+
+#[test]
+fn push_finds_three_actions_and_labels_all_90_on_at_least_9_of_10_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = sweep_of_ten("push", dir.path());
     let results = v["results"].as_array().expect("per-seed results");
     assert_eq!(results.len(), 10);
     let mut correct = 0;
@@ -120,20 +107,7 @@ fn hands(it: &Value) -> Option<u64> {
 #[test]
 fn the_lift_switches_to_two_hands_and_stays_there_on_at_least_9_of_10_seeds() {
     let dir = tempfile::tempdir().unwrap();
-    let out_dir = dir.path().display().to_string();
-    let out = run_ok(&[
-        "experiment",
-        "lift",
-        "--seeds",
-        "10",
-        "--jobs",
-        "2",
-        "--json",
-        "--out",
-        &out_dir,
-        "--no-log",
-    ]);
-    let v = json(&out);
+    let v = sweep_of_ten("lift", dir.path());
     let results = v["results"].as_array().expect("per-seed results");
     assert_eq!(results.len(), 10);
     let mut paper = 0;

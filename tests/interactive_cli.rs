@@ -4,15 +4,13 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 
 use serde_json::Value;
 
-fn hoapimit() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hoapimit"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+mod common;
+
+use common::hoapimit;
 
 /// Runs `hoapimit ARGS --interactive` with `keys` on standard input.
 fn with_keys(args: &[&str], keys: &str) -> Output {

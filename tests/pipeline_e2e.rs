@@ -7,25 +7,9 @@ use std::time::Duration;
 
 use serde_json::Value;
 
-fn hoapimit() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hoapimit"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+mod common;
 
-fn run_ok(args: &[&str]) -> Output {
-    let out = hoapimit().args(args).output().expect("hoapimit runs");
-    assert!(
-        out.status.success(),
-        "hoapimit {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn json(out: &Output) -> Value {
-    serde_json::from_slice(&out.stdout).expect("one JSON summary on stdout")
-}
+use common::{hoapimit, json, run_ok};
 
 fn prefix(stem: &str) -> String {
     format!("e2e{stem}-{}", std::process::id())
