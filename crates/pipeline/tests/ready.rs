@@ -10,7 +10,7 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use common::{TestBus, frame};
-use pipeline::{MocapFrame, Supervisor, Wake};
+use pipeline::{MocapFrame, NodeStatus, Supervisor, Wake};
 
 #[test]
 fn a_source_started_after_every_ready_signal_reaches_every_subscriber_from_its_first_frame() {
@@ -62,9 +62,26 @@ fn a_source_started_after_every_ready_signal_reaches_every_subscriber_from_its_f
             for seq in 0..N {
                 p.send(&frame(1, seq))?;
             }
+            // Samples a subscriber has not connected to yet go with their publisher's data
+            // segment (iceoryx2 drops them with it): like a real source, it stays until told.
+            while !ctx.stop_requested() {
+                std::thread::sleep(Duration::from_millis(2));
+            }
             Ok(())
         })
         .unwrap();
+    // Every consumer stops by itself once it has N frames (or idles out after 10 s): asking
+    // it to stop earlier would cut off what it had not drained yet.
+    let mut handles = handles;
+    let mut polls = 0;
+    while handles
+        .iter_mut()
+        .any(|h| h.status().unwrap() == NodeStatus::Running)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+        polls += 1;
+        assert!(polls < 4000, "consumers neither finished nor idled out");
+    }
     source.stop(Duration::from_secs(10)).unwrap();
     for h in handles {
         let got = h.stop(Duration::from_secs(20)).unwrap().unwrap();
