@@ -568,9 +568,9 @@ impl Teacher {
         });
     }
 
-    /// The box's start in the teacher's base frame.
-    fn box_in_base(&self) -> Point3<f64> {
-        let p = self.station.base.inverse() * self.station.boxb.start;
+    /// A box pose (O_v) in the teacher's base frame.
+    fn in_base(&self, pose: &Isometry3<f64>) -> Point3<f64> {
+        let p = self.station.base.inverse() * pose;
         Point3::from(p.translation.vector)
     }
 
@@ -585,6 +585,65 @@ impl Teacher {
         instructor: &Instructor,
         seed: u64,
         start_time: f64,
+    ) -> Result<Demonstration> {
+        self.perform(action, instructor, seed, start_time, None)
+    }
+
+    /// Perform one demonstration with the box where an earlier one left it (`box_pose`, O_v,
+    /// e.g. [`Demonstration::object_end`] of a push) instead of at its start: the teacher is
+    /// at rest, the box is put at `box_pose` at rest, and every keyframe that touches the box
+    /// is placed relative to that pose. This is how a multi-step task is shown (§III: the
+    /// state-sequence model learns s_t → s_{t+1} → … from consecutive demonstrations), e.g. a
+    /// lift from where a push left the box.
+    ///
+    /// The keyframes follow the box's position; its yaw is not followed (the scripts grasp
+    /// the box square, which holds for the few degrees a push turns it).
+    ///
+    /// # Errors
+    /// As [`Teacher::demonstrate`], and [`Error::Config`] (`box_pose`) for a non-finite pose
+    /// or one whose centre is not above the teacher's table top.
+    pub fn demonstrate_from(
+        &mut self,
+        action: Action,
+        instructor: &Instructor,
+        seed: u64,
+        start_time: f64,
+        box_pose: &Isometry3<f64>,
+    ) -> Result<Demonstration> {
+        let finite = box_pose.translation.vector.iter().all(|v| v.is_finite())
+            && box_pose.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(Error::Config {
+                field: "box_pose",
+                reason: "must be finite".into(),
+            });
+        }
+        let b = self.in_base(box_pose);
+        let table = &self.scene.teacher.station.table;
+        let over = |v: f64, centre: f64, size: f64| (v - centre).abs() <= 0.5 * size;
+        if !(over(b.x, table.top_center[0], table.size[0])
+            && over(b.y, table.top_center[1], table.size[1]))
+        {
+            return Err(Error::Config {
+                field: "box_pose",
+                reason: format!(
+                    "the box centre ({:.3}, {:.3}) m in the teacher's base frame is not above \
+                     its table top",
+                    b.x, b.y
+                ),
+            });
+        }
+        self.perform(action, instructor, seed, start_time, Some(box_pose))
+    }
+
+    /// [`Teacher::demonstrate`] from the box's start (`None`) or from `box_pose` (O_v).
+    fn perform(
+        &mut self,
+        action: Action,
+        instructor: &Instructor,
+        seed: u64,
+        start_time: f64,
+        box_pose: Option<&Isometry3<f64>>,
     ) -> Result<Demonstration> {
         if !start_time.is_finite() {
             return Err(Error::Config {
@@ -602,7 +661,8 @@ impl Teacher {
         let speed = (instructor.speed * rng.random_range(0.9..1.1)).clamp(0.7, 1.3);
         let amplitude = instructor.amplitude * rng.random_range(0.92..1.08);
         let sloppy = rng.random::<f64>() < instructor.sloppy_probability;
-        let keys = self.script(action, amplitude);
+        let b = self.in_base(box_pose.unwrap_or(&self.station.boxb.start));
+        let keys = self.script(action, amplitude, b);
         let noise =
             Normal::new(0.0, instructor.noise_deg.to_radians()).map_err(|e| Error::Config {
                 field: "noise_deg",
@@ -673,6 +733,10 @@ impl Teacher {
         }
 
         self.reset()?;
+        if let Some(pose) = box_pose {
+            self.station.boxb.place(&mut self.station.world, pose);
+            self.station.sync();
+        }
         let mut frames = Vec::new();
         let mut seq = 0u64;
         let record = |t: &Teacher, frames: &mut Vec<MocapFrame>, seq: &mut u64| {
@@ -742,13 +806,12 @@ impl Teacher {
         })
     }
 
-    /// The nominal keyframes of an action.
-    fn script(&self, action: Action, amplitude: f64) -> Vec<Key> {
+    /// The nominal keyframes of an action on the box at `b` (teacher base frame).
+    fn script(&self, action: Action, amplitude: f64, b: Point3<f64>) -> Vec<Key> {
         let spec = &self.scene.teacher.hand;
         let [pl, w, t] = spec.palm;
         let h = spec.pad_height;
         let c = spec.inner_offset;
-        let b = self.box_in_base();
         let half = Vector3::from(self.scene.box_spec.size) * 0.5;
         let rest = self.scene.teacher.station.rest_pose;
         let v = action.variant;
@@ -1167,6 +1230,123 @@ fn update_hands(
                 (20.0 * c.force) as f32,
                 c.force as f32,
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+
+    fn teacher() -> Teacher {
+        let scene = Scene::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/scenes/lab.json"
+        ))
+        .unwrap();
+        let model = RobotModel::from_urdf_file(scene.urdf_path()).unwrap();
+        Teacher::new(&scene, &model).unwrap()
+    }
+
+    /// The box's centre in the teacher's base frame.
+    fn at(t: &Teacher, pose: &Isometry3<f64>) -> Vector3<f64> {
+        t.in_base(pose).coords
+    }
+
+    /// `pose` moved by `d` in the teacher's base frame.
+    fn moved(t: &Teacher, pose: &Isometry3<f64>, d: Vector3<f64>) -> Isometry3<f64> {
+        Translation3::from(t.station.base.rotation * d) * pose
+    }
+
+    #[test]
+    fn a_lift_follows_a_box_placed_off_its_start() {
+        let mut t = teacher();
+        let ana = &Instructor::roster()[0];
+        let start = at(&t, &t.box_start());
+        let aside = moved(&t, &t.box_start(), Vector3::new(0.0, 0.06, 0.0));
+        let lift = t
+            .demonstrate_from(
+                Action::plain(ActionKind::LiftTwoHands),
+                ana,
+                12,
+                0.0,
+                &aside,
+            )
+            .unwrap();
+        let first = at(&t, &lift.object_start());
+        assert!((first - at(&t, &aside)).norm() < 0.005, "{first:?}");
+        let end = at(&t, &lift.object_end());
+        assert!(end.z - start.z > 0.20, "lifted to {end:?}");
+        assert!((end.y - first.y).abs() < 0.02, "{end:?} vs {first:?}");
+    }
+
+    /// A push to the left from the start, then `next` from where it left the box: the box's
+    /// start, where the push left it, and where `next` left it (base frame), and `next`.
+    fn push_left_then(
+        next: ActionKind,
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, Demonstration) {
+        let mut t = teacher();
+        let ana = &Instructor::roster()[0];
+        let start = at(&t, &t.box_start());
+        let left = t
+            .demonstrate(Action::plain(ActionKind::PushLeft), ana, 3, 0.0)
+            .unwrap();
+        let second = t
+            .demonstrate_from(Action::plain(next), ana, 4, 0.0, &left.object_end())
+            .unwrap();
+        let (pushed, end) = (at(&t, &left.object_end()), at(&t, &second.object_end()));
+        (start, pushed, end, second)
+    }
+
+    #[test]
+    fn a_push_continues_from_where_the_last_push_left_the_box() {
+        let (start, pushed, end, _) = push_left_then(ActionKind::PushRight);
+        assert!(pushed.y - start.y > 0.10, "{pushed:?}");
+        assert!(pushed.y - end.y > 0.10, "{end:?} from {pushed:?}");
+        assert!((end.y - start.y).abs() < 0.03, "{end:?} vs {start:?}");
+    }
+
+    /// The limit of the scripts on the 9 robot DOF (no torso yaw, the right shoulder cannot
+    /// roll inward past 1°): after a full push aside the two-handed lift cannot reach the
+    /// box's far face, so it is not lifted. A push-then-lift task needs a shorter push.
+    #[test]
+    fn a_two_handed_lift_cannot_reach_a_box_a_full_push_aside() {
+        let (_, pushed, end, lift) = push_left_then(ActionKind::LiftTwoHands);
+        assert!(lift.max_ik_error > 0.03, "{}", lift.max_ik_error);
+        assert!(end.z - pushed.z < 0.02, "{end:?} from {pushed:?}");
+    }
+
+    #[test]
+    fn demonstrating_from_the_start_pose_is_the_plain_demonstration() {
+        let mut t = teacher();
+        let ben = &Instructor::roster()[1];
+        let action = Action::plain(ActionKind::PushForward);
+        let plain = t.demonstrate(action, ben, 5, 0.0).unwrap();
+        let from = t
+            .demonstrate_from(action, ben, 5, 0.0, &t.box_start())
+            .unwrap();
+        // Same keyframes and seed; only the box's placement step differs, so the paths agree
+        // to well under a millimetre.
+        assert_eq!(plain.frames.len(), from.frames.len());
+        let d =
+            (plain.object_end().translation.vector - from.object_end().translation.vector).norm();
+        assert!(d < 1e-3, "{d}");
+    }
+
+    #[test]
+    fn a_box_pose_off_the_table_or_not_finite_is_an_error() {
+        let mut t = teacher();
+        let ana = &Instructor::roster()[0];
+        let action = Action::plain(ActionKind::LiftTwoHands);
+        let mut off = t.box_start();
+        off.translation.vector.y += 1.0;
+        let nan = Isometry3::translation(f64::NAN, 0.0, 1.0);
+        for pose in [off, nan] {
+            match t.demonstrate_from(action, ana, 1, 0.0, &pose) {
+                Err(Error::Config { field, .. }) => assert_eq!(field, "box_pose"),
+                other => panic!("{other:?}"),
+            }
         }
     }
 }
