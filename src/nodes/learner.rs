@@ -72,6 +72,13 @@ pub(crate) struct IterationRow {
     pub(crate) blocked_frames: usize,
     /// Every eligible action's breakdown in the decision that chose this attempt (Fig. 4).
     pub(crate) scores: Vec<ScoreRow>,
+    /// The s_{t+1} the decision aimed at: the goal, or a subgoal from the state-sequence
+    /// model (§III-A).
+    #[serde(default)]
+    pub(crate) target: Option<bayes_selector::Target>,
+    /// Whether the end state lies in that target (equal to `success` for the goal).
+    #[serde(default)]
+    pub(crate) reached_target: bool,
 }
 
 /// One action's terms in a decision (Eq. 3).
@@ -374,8 +381,19 @@ impl Node<'_> {
                         s_end: r.s_end,
                         blocked_frames: blocked,
                         scores,
+                        target: self
+                            .learner
+                            .model()
+                            .attempts()
+                            .last()
+                            .map(|a| a.attempt.target),
+                        reached_target: r.reached_target,
                     });
-                    self.reset_requested = true;
+                    // A reached subgoal short of the goal continues the plan from where the
+                    // box now is (the learner has re-armed, §III-A); anything else ends the
+                    // episode and the human puts the box back (footnote 4). For a goal
+                    // target `reached_target == success`, so one-step tasks always reset.
+                    self.reset_requested = !r.reached_target || r.success;
                     self.attempts += 1;
                     ATTEMPTS.fetch_add(1, Ordering::Relaxed);
                     if self.run.max_attempts.is_some_and(|m| self.attempts >= m) {
