@@ -43,7 +43,8 @@ enum Command {
     /// P_r; the box is reset between attempts. Needs a `--db` that watching filled.
     Imitate(session::ImitateArgs),
     /// The paper's experiments end to end through the pipeline, with their figures: `push`
-    /// (§IV-A, Fig. 3a), `lift` (§IV-B, Figs. 3b and 4), `instructors` (§IV-C, Fig. 5);
+    /// (§IV-A, Fig. 3a), `lift` (§IV-B, Figs. 3b and 4), `instructors` (§IV-C, Fig. 5),
+    /// `multistep` (the state-sequence model of §III-A, which the paper does not show);
     /// `--seeds N` reports the spread over seeds.
     Experiment(experiment::ExperimentArgs),
     /// Feed the recorded inputs (mocap frames, the teacher's keys) of an MCAP log back through

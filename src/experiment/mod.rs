@@ -1,4 +1,4 @@
-//! `hoapimit experiment push | lift | instructors`: the paper's experiments
+//! `hoapimit experiment push | lift | instructors | multistep`: the paper's experiments
 //! (§IV) end to end through the real pipeline — the simulated teacher's mocap frames and keys
 //! go through the iceoryx2 nodes exactly as in `hoapimit session` — with their figures, the
 //! per-iteration tables and, with `--seeds N`, the spread over seeds that the paper could not
@@ -6,6 +6,7 @@
 
 mod instructors;
 mod lift;
+mod multistep;
 pub(crate) mod plot;
 mod push;
 
@@ -40,7 +41,12 @@ enum Which {
     /// §IV-C, Fig. 5: two instructors show the one-hand pickup at two speeds each; all four
     /// must be classified as one action, and their Viterbi paths are drawn.
     Instructors(Common),
-    /// push, lift and instructors one after the other (the README's figures:
+    /// A task that needs the state-sequence model (§III-A), which the paper describes but
+    /// does not show: the teacher pushes the box left twice, to the table's edge; given only
+    /// that goal, the robot must aim at the intermediate state first, then go on from where
+    /// its push left the box, with no reset in between.
+    Multistep(Common),
+    /// push, lift, instructors and multistep one after the other (the README's figures:
     /// `experiment all --out docs/figures --no-log`).
     All(Common),
 }
@@ -108,6 +114,20 @@ pub(crate) fn run_pipeline(
     steps: Vec<Step>,
     max_attempts: Option<u32>,
 ) -> Result<Outcome> {
+    run_pipeline_with(c, name, seed, steps, max_attempts, None)
+}
+
+/// [`run_pipeline`] with the learner starting from empty databases built with `config`
+/// instead of the defaults of `learner_config` (saved as the run's input database, so every
+/// node, thread or process, starts from the same model file).
+pub(crate) fn run_pipeline_with(
+    c: &Common,
+    name: &str,
+    seed: u64,
+    steps: Vec<Step>,
+    max_attempts: Option<u32>,
+    config: Option<&imitation::Config>,
+) -> Result<Outcome> {
     let script = session::kinds(&steps);
     let prefix = session::unique_prefix(&None);
     let run_dir = session::run_dir(&prefix)?;
@@ -130,6 +150,16 @@ pub(crate) fn run_pipeline(
     if db.exists() {
         std::fs::remove_file(&db).with_context(|| format!("replacing {}", db.display()))?;
     }
+    let db_in = match config {
+        Some(config) => {
+            let path = std::env::temp_dir().join(format!("hoapimit-{prefix}-in.db"));
+            imitation::Model::new(config.clone())?
+                .save(&path)
+                .with_context(|| format!("writing the empty database {}", path.display()))?;
+            Some(path)
+        }
+        None => None,
+    };
     let run = RunConfig {
         scene: c.scene.clone(),
         source: SourceSpec::Teacher(steps),
@@ -139,7 +169,7 @@ pub(crate) fn run_pipeline(
             Pace::Fast
         },
         seed,
-        db_in: None,
+        db_in: db_in.clone(),
         db_out: Some(db.clone()),
         max_attempts,
         stop_on_idle: max_attempts.is_none(),
@@ -150,7 +180,11 @@ pub(crate) fn run_pipeline(
     let bar = (c.seeds == 1 && !c.json)
         .then_some(max_attempts.map(u64::from))
         .flatten();
-    let report = session::execute(&run, &prefix, c.processes, bar)?;
+    let report = session::execute(&run, &prefix, c.processes, bar);
+    if let Some(p) = &db_in {
+        let _ = std::fs::remove_file(p);
+    }
+    let report = report?;
     let wall_s = start.elapsed().as_secs_f64();
     let model = imitation::Model::load(&db)
         .with_context(|| format!("loading the database the run saved ({})", db.display()))?;
@@ -360,6 +394,16 @@ fn run_seeds<R: Serialize + Send, S: Serialize + std::fmt::Display>(
     Ok(())
 }
 
+fn multistep_seeds(c: &Common) -> Result<()> {
+    run_seeds(
+        c,
+        "multistep",
+        multistep::run,
+        multistep::show,
+        multistep::sweep,
+    )
+}
+
 fn instructors_seeds(c: &Common) -> Result<()> {
     run_seeds(
         c,
@@ -376,10 +420,12 @@ pub(crate) fn run(args: &ExperimentArgs) -> Result<()> {
         Which::Push(c) => run_seeds(c, "push", push::run, push::show, push::sweep),
         Which::Lift(c) => run_seeds(c, "lift", lift::run, lift::show, lift::sweep),
         Which::Instructors(c) => instructors_seeds(c),
+        Which::Multistep(c) => multistep_seeds(c),
         Which::All(c) => {
             run_seeds(c, "push", push::run, push::show, push::sweep)?;
             run_seeds(c, "lift", lift::run, lift::show, lift::sweep)?;
-            instructors_seeds(c)
+            instructors_seeds(c)?;
+            multistep_seeds(c)
         }
     }
 }

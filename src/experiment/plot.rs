@@ -47,6 +47,37 @@ pub(crate) trait Figure {
         DB::ErrorType: 'static;
 }
 
+/// The box's start (the origin every map and path is drawn from) as a cross, and the legend
+/// in the upper right corner with labels of `font` px.
+pub(crate) fn start_and_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    font: u32,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .draw_series(std::iter::once(Cross::new(
+            (0.0, 0.0),
+            7,
+            BLACK.stroke_width(2),
+        )))?
+        .label("box start")
+        .legend(|(x, y)| Cross::new((x + 7, y), 6, BLACK.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", font))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    Ok(())
+}
+
 /// Writes `fig` as `dir/stem.png` and `dir/stem.svg`; returns both paths.
 pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     register_font()?;
@@ -153,22 +184,7 @@ impl Figure for ForwardMapFigure {
                 .label(&m.label)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], base.filled()));
         }
-        chart
-            .draw_series(std::iter::once(Cross::new(
-                (0.0, 0.0),
-                7,
-                BLACK.stroke_width(2),
-            )))?
-            .label("box start")
-            .legend(|(x, y)| Cross::new((x + 7, y), 6, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
-        Ok(())
+        start_and_legend(&mut chart, 15)
     }
 }
 

@@ -105,8 +105,18 @@ pub(crate) enum Step {
     },
     /// Stand at rest with the box put back at its start.
     Rest(u32),
+    /// Stand at rest this many ticks with the box left where the last demonstration put it;
+    /// the next [`Step::Demo`] starts from there instead of from the box's start (a
+    /// multi-step task, §III-A: the state sequence learns s_t → s_{t+1} → … from
+    /// consecutive demonstrations).
+    KeepBox(u32),
     /// Press the goal key (the box is where the last demonstration left it).
     CaptureGoal,
+    /// Put the box at this offset from its start and press the goal key with it there
+    /// (§IV-B: the human shows the desired goal state to the motion capture). Metres, in the
+    /// teacher's frame scaled to the robot (X forward, Y to its left, Z up), i.e. the state
+    /// the learner will see (O_h normalised).
+    CaptureGoalAt([f64; 3]),
 }
 
 fn unit_speed() -> f64 {

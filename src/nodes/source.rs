@@ -126,6 +126,10 @@ fn teacher(out: &mut Emitter<'_>, run: &RunConfig, steps: &[Step]) -> Result<()>
     let rest = scene.teacher.station.rest_pose;
     let box_start = object_in_vicon(&teacher.box_start());
     let (mut joints, mut object) = (rest, box_start);
+    // Where the last demonstration left the teacher's box (O_v), and whether the next one
+    // starts from there (after `Step::KeepBox`).
+    let mut box_end = teacher.box_start();
+    let mut from_here = false;
     for step in steps {
         match *step {
             Step::SetMode(m) => {
@@ -135,6 +139,15 @@ fn teacher(out: &mut Emitter<'_>, run: &RunConfig, steps: &[Step]) -> Result<()>
             }
             Step::Rest(n) => {
                 (joints, object) = (rest, box_start);
+                from_here = false;
+                for _ in 0..n {
+                    let Some(t) = out.tick()? else { return Ok(()) };
+                    out.joints(t, &joints, Some(object))?;
+                }
+            }
+            Step::KeepBox(n) => {
+                joints = rest;
+                from_here = true;
                 for _ in 0..n {
                     let Some(t) = out.tick()? else { return Ok(()) };
                     out.joints(t, &joints, Some(object))?;
@@ -149,9 +162,14 @@ fn teacher(out: &mut Emitter<'_>, run: &RunConfig, steps: &[Step]) -> Result<()>
             } => {
                 let mut who = roster[instructor % roster.len()].clone();
                 who.speed *= speed;
-                let demo = teacher
-                    .demonstrate(Action { kind, variant }, &who, seed, 0.0)
-                    .with_context(|| format!("demonstrating {kind:?} v{variant}"))?;
+                let action = Action { kind, variant };
+                let demo = if std::mem::take(&mut from_here) {
+                    teacher.demonstrate_from(action, &who, seed, 0.0, &box_end)
+                } else {
+                    teacher.demonstrate(action, &who, seed, 0.0)
+                }
+                .with_context(|| format!("demonstrating {kind:?} v{variant}"))?;
+                box_end = demo.object_end();
                 for (i, f) in demo.frames.iter().enumerate() {
                     let Some(t) = out.tick()? else { return Ok(()) };
                     if i == 0 {
@@ -162,6 +180,21 @@ fn teacher(out: &mut Emitter<'_>, run: &RunConfig, steps: &[Step]) -> Result<()>
                 }
                 let Some(t) = out.tick()? else { return Ok(()) };
                 out.key(t, |h| Event::new(h, EventKind::SegmentEnd))?;
+                out.joints(t, &joints, Some(object))?;
+            }
+            Step::CaptureGoalAt(offset) => {
+                // In O_v: the offset turned by the teacher's base and grown to its size.
+                let base = scene.teacher.station.base.isometry();
+                let d = sim::nalgebra::Vector3::from(offset) * scene.teacher.scale;
+                let pose =
+                    sim::nalgebra::Translation3::from(base.rotation * d) * teacher.box_start();
+                object = object_in_vicon(&pose);
+                let Some(t) = out.tick()? else { return Ok(()) };
+                out.key(t, |h| {
+                    let mut e = Event::new(h, EventKind::GoalCapture);
+                    e.object = object;
+                    e
+                })?;
                 out.joints(t, &joints, Some(object))?;
             }
             Step::CaptureGoal => {
