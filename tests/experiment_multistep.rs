@@ -7,16 +7,7 @@ use serde_json::Value;
 
 mod common;
 
-use common::{json, run_ok};
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
-}
-
-fn u(v: &Value) -> u64 {
-    v.as_u64()
-        .unwrap_or_else(|| panic!("not an unsigned integer: {v}"))
-}
+use common::{f, json, run_ok, u};
 
 fn cm(v: &Value) -> [f64; 3] {
     [f(&v[0]), f(&v[1]), f(&v[2])]

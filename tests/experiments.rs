@@ -8,7 +8,7 @@ use serde_json::Value;
 
 mod common;
 
-use common::{hoapimit, json, run_ok};
+use common::{f, hoapimit, json, run_ok, u};
 
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 5000)
@@ -23,15 +23,6 @@ fn figure_pair(dir: &Path, stem: &str) {
     let svg = dir.join(format!("{stem}.svg"));
     assert!(is_png(&png), "{} is not a drawn PNG", png.display());
     assert!(is_svg(&svg), "{} is not a labelled SVG", svg.display());
-}
-
-fn u(v: &Value) -> u64 {
-    v.as_u64()
-        .unwrap_or_else(|| panic!("not an unsigned integer: {v}"))
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
 /// `experiment NAME` over seeds 1–10, two at a time, figures and JSON into `dir`.

@@ -27,3 +27,14 @@ pub(crate) fn run_ok(args: &[&str]) -> Output {
 pub(crate) fn json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
 }
+
+/// A JSON number the test expects as `f64`.
+pub(crate) fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+/// A JSON number the test expects as `u64`.
+pub(crate) fn u(v: &Value) -> u64 {
+    v.as_u64()
+        .unwrap_or_else(|| panic!("not an unsigned integer: {v}"))
+}
