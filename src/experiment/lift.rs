@@ -456,10 +456,8 @@ impl std::fmt::Display for LiftSweep {
             ("success rate (last 10)", &self.last10_success_rate),
             ("wall time per seed (s)", &self.wall_s),
         ];
-        for (name, s) in rows {
-            if let Some(s) = s {
-                writeln!(f, "  {name}: {s}")?;
-            }
+        if super::write_spread_rows(f, &rows)? {
+            writeln!(f)?;
         }
         write!(f, "  seeds without a switch: {}", self.no_switch)
     }

@@ -280,6 +280,25 @@ pub(crate) fn spread(v: &[f64]) -> Option<Spread> {
     })
 }
 
+/// Writes each present `(label, spread)` row as `  label: spread`, one per line with no line
+/// break after the last; whether any row was written.
+pub(crate) fn write_spread_rows(
+    f: &mut std::fmt::Formatter<'_>,
+    rows: &[(&str, &Option<Spread>)],
+) -> Result<bool, std::fmt::Error> {
+    let mut any = false;
+    for (name, s) in rows {
+        if let Some(s) = s {
+            if any {
+                writeln!(f)?;
+            }
+            any = true;
+            write!(f, "  {name}: {s}")?;
+        }
+    }
+    Ok(any)
+}
+
 impl std::fmt::Display for Spread {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(

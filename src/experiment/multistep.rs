@@ -579,17 +579,7 @@ impl std::fmt::Display for MultistepSweep {
             ("actions found", &self.actions_found),
             ("wall time per seed (s)", &self.wall_s),
         ];
-        let mut first = true;
-        for (name, s) in rows {
-            if let Some(s) = s {
-                if !first {
-                    writeln!(f)?;
-                }
-                first = false;
-                write!(f, "  {name}: {s}")?;
-            }
-        }
-        Ok(())
+        super::write_spread_rows(f, &rows).map(|_| ())
     }
 }
 
