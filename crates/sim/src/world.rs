@@ -179,6 +179,32 @@ impl World {
         self.station.step_frame(&mut |_| {});
     }
 
+    /// Let one frame pass without simulating it: time advances, nothing moves, the state
+    /// stays bit for bit as it is. Only for a world at rest that nothing acts on (the robot
+    /// holding its set-point, see [`World::max_speeds`]), where stepping would only add
+    /// floating-point creep (a box resting on the table drifts by about 1 µm/s in rapier).
+    pub fn idle_frame(&mut self) {
+        self.station.hold();
+        self.station.frame += 1;
+    }
+
+    /// The fastest any simulated body (robot links and box) moves: (linear m/s, angular
+    /// rad/s), for deciding that the world is at rest.
+    #[must_use]
+    pub fn max_speeds(&self) -> (f64, f64) {
+        let bodies = &self.station.world.bodies;
+        let handles = self.station.body.bodies.iter().map(|&(_, h)| h);
+        handles
+            .chain(std::iter::once(self.station.boxb.handle))
+            .filter_map(|h| bodies.get(h))
+            .fold((0.0, 0.0), |(v, w), rb| {
+                (
+                    v.max(f64::from(rb.linvel().length())),
+                    w.max(f64::from(rb.angvel().length())),
+                )
+            })
+    }
+
     /// Measured joint angles.
     #[must_use]
     pub fn joint_angles(&self) -> JointAngles {
@@ -423,6 +449,27 @@ mod tests {
             (after.translation.vector - before.translation.vector).norm() < 0.003,
             "{before:?} -> {after:?}"
         );
+    }
+
+    /// What the robot node relies on to stop simulating a world nobody acts on: held at its
+    /// rest pose, the lab world comes to rest within a second, and an idle frame then
+    /// changes nothing but the time.
+    #[test]
+    fn a_held_world_comes_to_rest_and_an_idle_frame_changes_nothing_but_time() {
+        let (scene, model) = lab();
+        let mut w = World::new(&scene, &model).unwrap();
+        let mut still = 0;
+        for _ in 0..120 {
+            w.hold();
+            w.step();
+            let (v, a) = w.max_speeds();
+            still = if v < 1e-4 && a < 1e-3 { still + 1 } else { 0 };
+        }
+        assert!(still >= 60, "at rest only for the last {still} frames");
+        let (before, frame) = (w.state_bytes(), w.frame());
+        w.idle_frame();
+        assert_eq!(w.state_bytes(), before);
+        assert_eq!(w.frame(), frame + 1);
     }
 
     /// The lab with the table and box moved out of the arms' way.
