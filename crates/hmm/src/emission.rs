@@ -236,6 +236,169 @@ fn maha_diag(inv: &[f64], shift: &[f64], x: &[Block]) -> Block {
     maha
 }
 
+// ---------------------------------------------------------------- one frame, states in lanes
+
+/// The emission parameters of many states (e.g. every state of every model in a database),
+/// packed for [`frame_emissions`]: one frame against all of them, with **states in lanes**.
+///
+/// Block b holds states b·LANES .. b·LANES + LANES; per block, [`LANES`]-wide rows of the
+/// packed L⁻¹ (row by row, a diagonal covariance with explicit zeros off the diagonal),
+/// of L⁻¹μ and of the normalising constant. Lanes past the last state are zero and give
+/// ln b = 0. Each lane performs exactly the scalar sequence of the frames-in-lanes pass
+/// above (z_i = −(L⁻¹μ)_i + Σ_{j≤i} (L⁻¹)_ij x_j in ascending j, m = Σ_i z_i² in ascending i,
+/// ln b = c − m/2; the zeros of a diagonal state add exact zeros), so the online recogniser's
+/// emissions are bit-identical to those of batch scoring and training.
+#[derive(Debug, Clone)]
+pub(crate) struct StateLanes {
+    d: usize,
+    /// blocks × D(D+1)/2.
+    inv: Vec<Block>,
+    /// blocks × D.
+    shift: Vec<Block>,
+    /// blocks.
+    log_norm: Vec<Block>,
+}
+
+impl StateLanes {
+    /// Packs `states`, all of dimension `d`.
+    pub(crate) fn new<'a>(d: usize, states: impl IntoIterator<Item = &'a Gaussian>) -> Self {
+        let p = d * (d + 1) / 2;
+        let mut out = StateLanes {
+            d,
+            inv: Vec::new(),
+            shift: Vec::new(),
+            log_norm: Vec::new(),
+        };
+        for (k, g) in states.into_iter().enumerate() {
+            let (b, l) = (k / LANES, k % LANES);
+            if l == 0 {
+                out.inv.resize((b + 1) * p, [0.0; LANES]);
+                out.shift.resize((b + 1) * d, [0.0; LANES]);
+                out.log_norm.push([0.0; LANES]);
+            }
+            let packed = g.inv_chol_packed();
+            for i in 0..d {
+                for j in 0..=i {
+                    out.inv[b * p + i * (i + 1) / 2 + j][l] = match g.kind() {
+                        CovarianceType::Full => packed[i * (i + 1) / 2 + j],
+                        CovarianceType::Diagonal if i == j => packed[i],
+                        CovarianceType::Diagonal => 0.0,
+                    };
+                }
+                out.shift[b * d + i][l] = g.whitened_mean()[i];
+            }
+            out.log_norm[b][l] = g.log_norm();
+        }
+        out
+    }
+
+    /// Number of lanes (states rounded up to a multiple of [`LANES`]): the length of the
+    /// output of [`frame_emissions`].
+    pub(crate) fn lanes(&self) -> usize {
+        self.log_norm.len() * LANES
+    }
+}
+
+crate::simd::multiversion!(
+    /// ln b_k(x) of one frame `x` (D values) for every packed state, into `out`
+    /// ([`StateLanes::lanes`] values).
+    pub(crate) fn frame_emissions(p: &StateLanes, x: &[f64], out: &mut [f64])
+        => frame_emissions_portable
+);
+
+/// The kernel of [`frame_emissions`], for inlining into a caller's own instruction-set copy.
+#[inline(always)]
+pub(crate) fn frame_emissions_portable(p: &StateLanes, x: &[f64], out: &mut [f64]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match p.d {
+                $($n => return lanes_fixed::<$n>(p, x, out),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
+    lanes_dyn(p, x, out);
+}
+
+// The unrolled indices are constants, so some `J <= I` tests are trivially true (J = 0).
+#[allow(clippy::absurd_extreme_comparisons)]
+#[inline(always)]
+fn lanes_fixed<const D: usize>(p: &StateLanes, x: &[f64], out: &mut [f64]) {
+    let Some(x) = x.get(..D) else { return };
+    let pk = D * (D + 1) / 2;
+    let blocks = p
+        .inv
+        .chunks_exact(pk)
+        .zip(p.shift.chunks_exact(D))
+        .zip(p.log_norm.iter().zip(out.chunks_exact_mut(LANES)));
+    for ((inv, shift), (c, o)) in blocks {
+        let (inv, shift) = (&inv[..pk], &shift[..D]);
+        let mut maha = [0.0; LANES];
+        for l in 0..LANES {
+            let mut z = [0.0; D];
+            crate::simd::unroll12!(I, {
+                if I < D {
+                    z[I] = -shift[I][l];
+                }
+            });
+            crate::simd::unroll12!(J, {
+                if J < D {
+                    let xj = x[J];
+                    crate::simd::unroll12!(I, {
+                        if J <= I && I < D {
+                            z[I] += inv[I * (I + 1) / 2 + J][l] * xj;
+                        }
+                    });
+                }
+            });
+            let mut m = 0.0;
+            crate::simd::unroll12!(I, {
+                if I < D {
+                    m += z[I] * z[I];
+                }
+            });
+            maha[l] = m;
+        }
+        for l in 0..LANES {
+            o[l] = c[l] - 0.5 * maha[l];
+        }
+    }
+}
+
+#[inline(always)]
+fn lanes_dyn(p: &StateLanes, x: &[f64], out: &mut [f64]) {
+    let d = p.d;
+    let pk = d * (d + 1) / 2;
+    let blocks = p
+        .inv
+        .chunks_exact(pk)
+        .zip(p.shift.chunks_exact(d))
+        .zip(p.log_norm.iter().zip(out.chunks_exact_mut(LANES)));
+    for ((inv, shift), (c, o)) in blocks {
+        let mut maha = [0.0; LANES];
+        let mut row = 0;
+        for (i, sh) in shift.iter().enumerate() {
+            let mut z = [0.0; LANES];
+            for l in 0..LANES {
+                z[l] = -sh[l];
+            }
+            for (pj, xj) in inv[row..=row + i].iter().zip(x) {
+                for l in 0..LANES {
+                    z[l] += pj[l] * xj;
+                }
+            }
+            for l in 0..LANES {
+                maha[l] += z[l] * z[l];
+            }
+            row += i + 1;
+        }
+        for l in 0..LANES {
+            o[l] = c[l] - 0.5 * maha[l];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -300,6 +463,59 @@ mod tests {
                     let want = g.log_density(&data[t * d..(t + 1) * d], &mut scratch);
                     assert_relative_eq!(log_b[t * n + k], want, max_relative = 1e-12);
                 }
+            }
+        }
+    }
+
+    /// States in lanes against the frames-in-lanes pass, bit for bit: every dispatch path
+    /// (fixed and run-time D, both covariance kinds, a partial last block).
+    #[test]
+    fn state_lanes_match_the_batch_pass_bit_for_bit() {
+        for (d, n) in [(1usize, 3usize), (3, 17), (9, 8), (9, 21), (14, 11)] {
+            let states: Vec<Gaussian> = (0..n)
+                .map(|k| {
+                    let mean: Vec<f64> =
+                        (0..d).map(|i| (i as f64 * 0.3 + k as f64).sin()).collect();
+                    let mut cov = vec![0.0; d * d];
+                    for i in 0..d {
+                        for j in 0..d {
+                            cov[i * d + j] = 0.2 * (-((i as f64 - j as f64).abs())).exp();
+                        }
+                        cov[i * d + i] += 0.1 + 0.05 * k as f64;
+                    }
+                    let kind = if k % 3 == 2 {
+                        CovarianceType::Diagonal
+                    } else {
+                        CovarianceType::Full
+                    };
+                    Gaussian::new(mean, cov, kind, k).unwrap()
+                })
+                .collect();
+            let packed = StateLanes::new(d, &states);
+            assert_eq!(packed.lanes(), n.div_ceil(LANES) * LANES);
+            for t in 0..5 {
+                let x: Vec<f64> = (0..d).map(|i| ((t * d + i) as f64 * 0.77).cos()).collect();
+                let mut got = vec![f64::NAN; packed.lanes()];
+                frame_emissions(&packed, &x, &mut got);
+                let mut portable = vec![f64::NAN; packed.lanes()];
+                frame_emissions_portable(&packed, &x, &mut portable);
+                assert_eq!(
+                    got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    portable.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    "dispatch changed bits"
+                );
+                let mut want = vec![f64::NAN; n];
+                let mut tile = Vec::new();
+                let out = Out {
+                    log_b: Some(&mut want),
+                    scaled: None,
+                    tile: &mut tile,
+                };
+                emissions(&states, &x, d, out);
+                for k in 0..n {
+                    assert_eq!(got[k].to_bits(), want[k].to_bits(), "d {d} state {k}");
+                }
+                assert!(got[n..].iter().all(|v| *v == 0.0), "padding lanes");
             }
         }
     }

@@ -74,6 +74,28 @@ pub(crate) use unroll12;
 /// factors, so that results in the subnormal range are rounded once.
 #[inline(always)]
 pub(crate) fn exp_nonpositive(x: f64) -> f64 {
+    let y = exp_reduced(x.max(-746.0));
+    if x < -745.2 { 0.0 } else { y }
+}
+
+/// e^x for x ≤ 0 as [`exp_nonpositive`], but 0 wherever e^x is below the smallest normal
+/// number (x < −708.39).
+///
+/// For sums that contain a term of 1 (a log-sum-exp shifted by its maximum) the flushed
+/// terms change nothing: each is below 1e-308 of the sum. They matter for speed: on x86 a
+/// multiplication with a subnormal operand or result takes a microcode assist of ~100
+/// cycles, and in the online recogniser most states' shifted masses are far below e^−708
+/// (9-D full covariances), which made those assists three quarters of its time.
+#[inline(always)]
+pub(crate) fn exp_flushed(x: f64) -> f64 {
+    const LIMIT: f64 = -708.39; // e^LIMIT = 1.0007 · f64::MIN_POSITIVE
+    let y = exp_reduced(x.max(LIMIT));
+    if x < LIMIT { 0.0 } else { y }
+}
+
+/// e^x for −746 ≤ x ≤ 0: the shared body of [`exp_nonpositive`] and [`exp_flushed`].
+#[inline(always)]
+fn exp_reduced(xc: f64) -> f64 {
     const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
     const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
     const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
@@ -92,7 +114,6 @@ pub(crate) fn exp_nonpositive(x: f64) -> f64 {
         1.0 / 6.0,
         0.5,
     ];
-    let xc = x.max(-746.0);
     let t = xc * std::f64::consts::LOG2_E + SHIFTER;
     let nf = t - SHIFTER;
     let n = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
@@ -106,8 +127,49 @@ pub(crate) fn exp_nonpositive(x: f64) -> f64 {
     let n2 = n - n1;
     let s1 = f64::from_bits(((n1 + 1023) as u64) << 52);
     let s2 = f64::from_bits(((n2 + 1023) as u64) << 52);
-    let y = p * s1 * s2;
-    if x < -745.2 { 0.0 } else { y }
+    p * s1 * s2
+}
+
+/// ln x for a positive normal x (2.2e-308 ≤ x < ∞), within 1 ulp of the correctly rounded
+/// value, written without branches or calls so that a loop over lanes vectorises. Zero,
+/// subnormals, negatives, infinities and NaN give meaningless results: callers select
+/// those lanes away.
+///
+/// The online recogniser takes one logarithm per state and frame; the libm call cannot be
+/// vectorised and was a third of its time. Method (fdlibm's `e_log.c`): x = 2ᵏ·m with
+/// m ∈ [√2/2, √2) (moving the exponent boundary to √2 by an integer add on the bit
+/// pattern), f = m − 1, s = f/(2 + f), ln m = f − f²/2 + s(f²/2 + R(s²)) with fdlibm's
+/// degree-14 minimax R (error below 2⁻⁵⁸·⁴⁵), plus k·ln 2 in two parts so that k·ln2_hi is
+/// exact. k becomes a float through the 2⁵² shifter, which needs no int-to-float
+/// instruction that older vector units lack.
+#[inline(always)]
+pub(crate) fn ln_normal(x: f64) -> f64 {
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593);
+    const LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04);
+    const LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359);
+    const LG4: f64 = f64::from_bits(0x3fcc_71c5_1d8e_78af);
+    const LG5: f64 = f64::from_bits(0x3fc7_4664_96cb_03de);
+    const LG6: f64 = f64::from_bits(0x3fc3_9a09_d078_c69f);
+    const LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244);
+    /// High word of √2/2's bit pattern: mantissas at or above it move to the next binade.
+    const SQRT_HALF_HI: u64 = 0x3fe6_a09e;
+    const SHIFTER: f64 = 4_503_599_627_370_496.0; // 2⁵²
+    let bits = x.to_bits();
+    let ix = bits.wrapping_add((0x3ff0_0000 - SQRT_HALF_HI) << 32);
+    let biased = ix >> 52;
+    let dk = (f64::from_bits(SHIFTER.to_bits() | biased) - SHIFTER) - 1023.0;
+    let m = f64::from_bits((ix & 0x000f_ffff_ffff_ffff) + (SQRT_HALF_HI << 32));
+    let f = m - 1.0;
+    let hfsq = 0.5 * f * f;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
 }
 
 #[cfg(test)]
@@ -133,5 +195,56 @@ mod tests {
         assert_eq!(exp_nonpositive(0.0), 1.0);
         assert_eq!(exp_nonpositive(-800.0), 0.0);
         assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
+    }
+
+    #[test]
+    fn exp_flushed_equals_exp_nonpositive_in_the_normal_range_and_zero_below() {
+        for i in 0..200_000 {
+            let x = -(i as f64) * 745.3 / 200_000.0;
+            let (full, flushed) = (exp_nonpositive(x), exp_flushed(x));
+            if x >= -708.39 {
+                assert_eq!(flushed.to_bits(), full.to_bits(), "x {x}");
+            } else {
+                assert_eq!(flushed, 0.0, "x {x}");
+            }
+            assert!(
+                flushed == 0.0 || flushed >= f64::MIN_POSITIVE,
+                "x {x}: {flushed}"
+            );
+        }
+        assert_eq!(exp_flushed(0.0), 1.0);
+        assert_eq!(exp_flushed(f64::NEG_INFINITY), 0.0);
+    }
+
+    #[test]
+    fn ln_normal_is_within_one_ulp_of_libm() {
+        let ulp_err = |x: f64| {
+            let want = x.ln();
+            let got = ln_normal(x);
+            if want == 0.0 {
+                return if got == 0.0 { 0.0 } else { f64::INFINITY };
+            }
+            let ulp = f64::from_bits(want.abs().to_bits() + 1) - want.abs();
+            (got - want).abs() / ulp
+        };
+        let mut worst = 0.0f64;
+        // Every binade from the smallest normal to 2^1023, 2 000 mantissas each, plus the
+        // neighbourhoods of 1 and of √2/2 (the reduction's boundary).
+        for e in -1022..=1023 {
+            for i in 0..2_000u64 {
+                let frac = (i * 2_251_799_813_685 + i * 7) & 0x000f_ffff_ffff_ffff;
+                let m = f64::from_bits(0x3ff0_0000_0000_0000 | frac);
+                let x = m * 2f64.powi(e);
+                worst = worst.max(ulp_err(x));
+            }
+        }
+        for i in 0..100_000u64 {
+            let one = f64::from_bits(1f64.to_bits() - 50_000 + i);
+            let edge = f64::from_bits(std::f64::consts::FRAC_1_SQRT_2.to_bits() - 50_000 + i);
+            worst = worst.max(ulp_err(one)).max(ulp_err(edge));
+        }
+        assert!(worst <= 1.0, "worst error {worst} ulp");
+        assert_eq!(ln_normal(1.0), 0.0);
+        assert_eq!(ln_normal(f64::MIN_POSITIVE), f64::MIN_POSITIVE.ln());
     }
 }
