@@ -123,10 +123,13 @@ fn exp_reduced(xc: f64) -> f64 {
         p = p * r + c;
     }
     let p = (p * r + 1.0) * r + 1.0;
+    // Wrapping integer arithmetic (n is within −1077..=0, nothing wraps): under the test
+    // profile's overflow checks, checked `-` and `+` put a branch in every lane and kept the
+    // callers' lane loops scalar (the emission pass was a quarter of a test build's push run).
     let n1 = n >> 1;
-    let n2 = n - n1;
-    let s1 = f64::from_bits(((n1 + 1023) as u64) << 52);
-    let s2 = f64::from_bits(((n2 + 1023) as u64) << 52);
+    let n2 = n.wrapping_sub(n1);
+    let s1 = f64::from_bits((n1.wrapping_add(1023) as u64) << 52);
+    let s2 = f64::from_bits((n2.wrapping_add(1023) as u64) << 52);
     p * s1 * s2
 }
 
