@@ -163,7 +163,9 @@ pub(crate) fn ln_normal(x: f64) -> f64 {
     let ix = bits.wrapping_add((0x3ff0_0000 - SQRT_HALF_HI) << 32);
     let biased = ix >> 52;
     let dk = (f64::from_bits(SHIFTER.to_bits() | biased) - SHIFTER) - 1023.0;
-    let m = f64::from_bits((ix & 0x000f_ffff_ffff_ffff) + (SQRT_HALF_HI << 32));
+    // Wrapping (nothing wraps): an overflow-checked add would keep lane loops scalar in the
+    // test profile, as for `exp_reduced`.
+    let m = f64::from_bits((ix & 0x000f_ffff_ffff_ffff).wrapping_add(SQRT_HALF_HI << 32));
     let f = m - 1.0;
     let hfsq = 0.5 * f * f;
     let s = f / (2.0 + f);
