@@ -6,7 +6,8 @@
 //! 8.33 ms frame budget.
 //!
 //! `cargo bench --bench frame_latency` (100 000 frames per mode at 4 kHz, ~25 s a mode;
-//! `FRAME_LATENCY_FRAMES` / `FRAME_LATENCY_RATE_HZ` override). Without `--bench` (e.g. under
+//! `FRAME_LATENCY_FRAMES` / `FRAME_LATENCY_RATE_HZ` override, `FRAME_LATENCY_MODES=event`
+//! runs one mode). Without `--bench` (e.g. under
 //! `cargo test --benches`) it runs a 2 000-frame smoke pass.
 //!
 //! Processes and threads:
@@ -33,8 +34,14 @@
 //! spinning FIFO thread is throttled by the kernel's RT-bandwidth limit (50 ms a second). Needs root or `CAP_SYS_NICE` + `CAP_IPC_LOCK`; a refused call is
 //! an error, not a silent fallback. Without it everything runs under the default scheduler.
 //!
+//! **Idle polling** (opt-in: `-- --poll-idle`, or `FRAME_LATENCY_POLL_IDLE=1`; combines with
+//! `--rt`): in event mode a `SCHED_IDLE` spinner on every CPU keeps the vCPUs from halting
+//! between frames, the user-space form of booting with `idle=poll` (see [`IdlePollers`]).
+//!
 //! A counting global allocator records how many heap allocations the frame thread makes
-//! while it handles frames (receive → command sent); the `allocs` column reports them.
+//! while it handles frames (receive → command sent); the `allocs` column reports them. A
+//! second line per mode splits the latency into capture → taken by the frame thread (the
+//! wake-up), the stage, and command sent → received (the second wake-up).
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -112,6 +119,38 @@ fn thread_allocs() -> u64 {
 
 // ---------------------------------------------------------------- real-time tuning
 
+/// Env: idle polling (`1`), also set by `--poll-idle`.
+const ENV_POLL_IDLE: &str = "FRAME_LATENCY_POLL_IDLE";
+
+/// CPU time the hypervisor gave to others while this VM wanted it (`steal` in /proc/stat),
+/// in clock ticks, summed over all CPUs; `None` where the kernel does not report it.
+fn steal_ticks() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let cpu = stat.lines().find(|l| l.starts_with("cpu "))?;
+    cpu.split_whitespace().nth(8)?.parse().ok()
+}
+
+/// Env: which modes to run, comma-separated (`event`, `spin`; default both).
+const ENV_MODES: &str = "FRAME_LATENCY_MODES";
+
+fn modes() -> Result<Vec<WaitMode>> {
+    let Ok(list) = std::env::var(ENV_MODES) else {
+        return Ok(vec![WaitMode::Event, WaitMode::Spin]);
+    };
+    list.split(',')
+        .map(|m| match m.trim() {
+            "event" => Ok(WaitMode::Event),
+            "spin" => Ok(WaitMode::Spin),
+            other => bail!("{ENV_MODES}={list:?}: unknown mode {other:?} (event, spin)"),
+        })
+        .collect()
+}
+
+fn poll_idle_requested() -> bool {
+    std::env::args().any(|a| a == "--poll-idle")
+        || std::env::var(ENV_POLL_IDLE).is_ok_and(|v| v == "1")
+}
+
 fn rt_requested() -> bool {
     std::env::args().any(|a| a == "--rt") || std::env::var(ENV_RT).is_ok_and(|v| v == "1")
 }
@@ -147,8 +186,8 @@ mod rt {
         Ok(())
     }
 
-    /// Pins the calling thread to `cpu` and, with `Some(priority)`, makes it SCHED_FIFO.
-    pub(super) fn make_current_thread_rt(priority: Option<i32>, cpu: usize) -> Result<()> {
+    /// Pins the calling thread to `cpu`.
+    fn pin_current_thread(cpu: usize) -> Result<()> {
         let mut set: CpuSet = [0; 16];
         set[cpu / 64] |= 1 << (cpu % 64);
         // SAFETY: pid 0 is the calling thread; `set` outlives the call and has the size given.
@@ -158,31 +197,100 @@ mod rt {
                 io::Error::last_os_error()
             );
         }
-        let Some(priority) = priority else {
-            return Ok(());
-        };
+        Ok(())
+    }
+
+    /// Sets the calling thread's scheduling policy.
+    fn set_current_policy(policy: i32, priority: i32, what: &str) -> Result<()> {
         let param = SchedParam {
             sched_priority: priority,
         };
         // SAFETY: pid 0 is the calling thread; `param` outlives the call.
-        if unsafe { sched_setscheduler(0, SCHED_FIFO, &param) } != 0 {
-            bail!(
-                "sched_setscheduler(SCHED_FIFO {priority}): {}",
-                io::Error::last_os_error()
-            );
+        if unsafe { sched_setscheduler(0, policy, &param) } != 0 {
+            bail!("sched_setscheduler({what}): {}", io::Error::last_os_error());
         }
         Ok(())
+    }
+
+    /// Pins the calling thread to `cpu` and makes it SCHED_IDLE: it runs only when nothing
+    /// else on that CPU can, and any wake-up preempts it at once.
+    pub(super) fn make_current_thread_idle_class(cpu: usize) -> Result<()> {
+        const SCHED_IDLE: i32 = 5;
+        pin_current_thread(cpu)?;
+        set_current_policy(SCHED_IDLE, 0, "SCHED_IDLE")
+    }
+
+    /// Pins the calling thread to `cpu` and, with `Some(priority)`, makes it SCHED_FIFO.
+    pub(super) fn make_current_thread_rt(priority: Option<i32>, cpu: usize) -> Result<()> {
+        pin_current_thread(cpu)?;
+        match priority {
+            Some(p) => set_current_policy(SCHED_FIFO, p, &format!("SCHED_FIFO {p}")),
+            None => Ok(()),
+        }
     }
 }
 
 #[cfg(not(target_os = "linux"))]
 mod rt {
     use anyhow::{Result, bail};
+    pub(super) fn make_current_thread_idle_class(_: usize) -> Result<()> {
+        bail!("idle polling is implemented for Linux only")
+    }
     pub(super) fn lock_memory() -> Result<()> {
         bail!("real-time tuning is implemented for Linux only")
     }
     pub(super) fn make_current_thread_rt(_: Option<i32>, _: usize) -> Result<()> {
         bail!("real-time tuning is implemented for Linux only")
+    }
+}
+
+/// Idle pollers (`--poll-idle`): one `SCHED_IDLE` thread per CPU that spins while the CPU
+/// has nothing else to run, so that no CPU ever executes `HLT`.
+///
+/// On a virtual machine without a guest idle driver (this one: cpuidle "none"), an idle vCPU
+/// halts and leaves the host; waking a thread there takes a host-side reschedule, tens to
+/// hundreds of microseconds when the host is busy, and that, not the work, is the event-mode
+/// tail on a quiet machine. This is the user-space form of booting with `idle=poll` (or of
+/// holding `/dev/cpu_dma_latency` at 0 where a cpuidle driver exists), which a real-time
+/// deployment would configure; it costs a fully busy CPU per core. The pipeline's own
+/// threads still block in their WaitSets: event mode stays event mode.
+struct IdlePollers {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<Result<()>>>,
+}
+
+impl IdlePollers {
+    fn start() -> Result<Self> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut threads = Vec::with_capacity(cpus);
+        for cpu in 0..cpus {
+            let stop = stop.clone();
+            threads.push(
+                std::thread::Builder::new()
+                    .name(format!("idle-poll-{cpu}"))
+                    .spawn(move || {
+                        rt::make_current_thread_idle_class(cpu)?;
+                        while !stop.load(Ordering::Relaxed) {
+                            std::hint::spin_loop();
+                        }
+                        Ok(())
+                    })
+                    .context("spawning an idle poller")?,
+            );
+        }
+        Ok(IdlePollers { stop, threads })
+    }
+
+    fn finish(self) -> Result<()> {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        for t in self.threads {
+            t.join()
+                .map_err(|_| anyhow!("an idle poller panicked"))?
+                .context("idle poller")?;
+        }
+        Ok(())
     }
 }
 
@@ -293,7 +401,7 @@ fn build_stages() -> Result<Stages> {
 }
 
 /// Per-stage time sums inside the frame thread, ns.
-#[derive(Debug, Default, Clone, Copy)]
+#[derive(Debug, Default, Clone)]
 struct StageTimes {
     frames: u64,
     retarget: u64,
@@ -308,6 +416,12 @@ struct StageTimes {
     allocs: u64,
     /// Heap allocations by the frame thread over its whole wait loop (waits included).
     loop_allocs: u64,
+    /// Capture → taken off the `mocap` subscriber, per frame.
+    inbound: Option<LatencySummary>,
+    /// Receive → command sent, per frame.
+    stage: Option<LatencySummary>,
+    /// Capture → command sent, by sequence number (u64::MAX: never sent).
+    sent: Vec<u64>,
 }
 
 fn rt_node_error(ctx: &NodeContext, e: anyhow::Error) -> pipeline::Error {
@@ -337,6 +451,8 @@ fn frame_node(
     let clock = ctx.clock().clone();
     let mut t = StageTimes::default();
     let mut per_frame = LatencyStats::with_capacity(expect as usize + 1024);
+    let mut inbound = LatencyStats::with_capacity(expect as usize + 1024);
+    t.sent = vec![u64::MAX; expect as usize];
     let mut pairs = Vec::with_capacity(16);
     let mut safe = [0.0; 9];
     let loop_start = thread_allocs();
@@ -344,6 +460,7 @@ fn frame_node(
         let a0 = thread_allocs();
         while let Some(f) = frames.receive()? {
             let t0 = clock.now_ns();
+            inbound.record(t0.saturating_sub(f.header.capture_time_ns));
             if f.header.sequence % st.clip_frames == 0 {
                 st.retargeter.reset();
                 st.recognizer.reset();
@@ -377,11 +494,15 @@ fn frame_node(
                 flags,
                 joints: safe,
             })?;
+            let t4 = clock.now_ns();
+            if let Some(v) = t.sent.get_mut(f.header.sequence as usize) {
+                *v = t4.saturating_sub(f.header.capture_time_ns);
+            }
             t.frames += 1;
             t.retarget += t1 - t0;
             t.recognise += t2 - t1;
             t.guard += t3 - t2;
-            let dt = clock.now_ns() - t0;
+            let dt = t4 - t0;
             t.total += dt;
             per_frame.record(dt);
         }
@@ -389,12 +510,16 @@ fn frame_node(
         Ok(ControlFlow::Continue(()))
     })?;
     t.loop_allocs = thread_allocs() - loop_start;
-    t.total_p99 = per_frame.summary().map_or(0, |s| s.p99_ns);
+    t.stage = per_frame.summary();
+    t.total_p99 = t.stage.map_or(0, |s| s.p99_ns);
+    t.inbound = inbound.summary();
     Ok(t)
 }
 
 struct Received {
     latency: LatencyStats,
+    /// Capture → command received, by sequence number (u64::MAX: never received).
+    arrived: Vec<u64>,
     missing: u64,
     received: u64,
 }
@@ -414,13 +539,18 @@ fn command_node(
     let _ = ready.send(());
     let clock = ctx.clock().clone();
     let mut latency = LatencyStats::with_capacity(expect as usize);
+    let mut arrived = vec![u64::MAX; expect as usize];
     let mut last = 0;
     ctx.wait_loop(&[&commands], Duration::from_secs(3), |wake| {
         if wake == Wake::Idle {
             return Ok(ControlFlow::Break(()));
         }
         while let Some(c) = commands.receive()? {
-            latency.record(clock.now_ns().saturating_sub(c.header.capture_time_ns));
+            let dt = clock.now_ns().saturating_sub(c.header.capture_time_ns);
+            latency.record(dt);
+            if let Some(v) = arrived.get_mut(c.header.sequence as usize) {
+                *v = dt;
+            }
             last = c.header.sequence;
         }
         Ok(if last + 1 >= expect {
@@ -432,6 +562,7 @@ fn command_node(
     let s = commands.total_stats();
     Ok(Received {
         latency,
+        arrived,
         missing: s.missing,
         received: s.received,
     })
@@ -439,6 +570,8 @@ fn command_node(
 
 struct ModeResult {
     summary: LatencySummary,
+    /// Command sent → received, per frame.
+    outbound: Option<LatencySummary>,
     lost: u64,
     stages: StageTimes,
 }
@@ -507,8 +640,15 @@ fn run_mode(mode: WaitMode, frames: u64, rate_hz: u64, rt: bool) -> Result<ModeR
         .latency
         .summary()
         .ok_or_else(|| anyhow!("no robot command arrived"))?;
+    let mut outbound = LatencyStats::with_capacity(frames as usize);
+    for (sent, arrived) in stages.sent.iter().zip(&rx.arrived) {
+        if *sent != u64::MAX && *arrived != u64::MAX {
+            outbound.record(arrived.saturating_sub(*sent));
+        }
+    }
     Ok(ModeResult {
         summary,
+        outbound: outbound.summary(),
         lost: rx.missing + frames.saturating_sub(rx.received),
         stages,
     })
@@ -585,10 +725,46 @@ fn parent() -> Result<()> {
         "blocked",
         "allocs",
     );
+    let poll_idle = poll_idle_requested();
+    if poll_idle {
+        println!(
+            "idle polling (--poll-idle): in event mode a SCHED_IDLE spinner on every CPU, so no \
+             vCPU halts between frames (the user-space form of idle=poll); not in spin mode, \
+             whose spinning frame thread keeps its CPU busy anyway and would only lose time \
+             slices to a poller on the same CPU"
+        );
+    }
     let mut failed = Vec::new();
-    for mode in [WaitMode::Event, WaitMode::Spin] {
+    for mode in modes()? {
         let name = format!("{mode:?}").to_lowercase();
-        match run_mode(mode, frames, rate, rt) {
+        let pollers = if poll_idle && mode == WaitMode::Event {
+            Some(IdlePollers::start()?)
+        } else {
+            None
+        };
+        let steal0 = steal_ticks();
+        let wall = pipeline::WallClock::new();
+        use pipeline::Clock as _;
+        let started = wall.now_ns();
+        let result = run_mode(mode, frames, rate, rt);
+        if let Some(p) = pollers {
+            p.finish()?;
+        }
+        let steal_note = match (steal0, steal_ticks()) {
+            (Some(a), Some(b)) => {
+                // USER_HZ is 100 on every Linux configuration that matters here.
+                let stolen_ms = b.saturating_sub(a) * 10;
+                let wall_ms = (wall.now_ns().saturating_sub(started) / 1_000_000).max(1);
+                let cpus = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+                Some(format!(
+                    "{name}: steal time {stolen_ms} ms over {wall_ms} ms × {cpus} CPUs \
+                     ({:.2} %): the hypervisor ran something else while this VM was runnable",
+                    100.0 * stolen_ms as f64 / (wall_ms * cpus) as f64
+                ))
+            }
+            _ => None,
+        };
+        match result {
             Ok(r) => {
                 let s = r.summary;
                 let n = r.stages.frames.max(1) as f64;
@@ -612,6 +788,23 @@ fn parent() -> Result<()> {
                     r.stages.blocked,
                     r.stages.allocs,
                 );
+                let q = |s: Option<LatencySummary>| {
+                    s.map_or("-".to_string(), |s| {
+                        format!(
+                            "{:.1} / {:.1} / {:.1}",
+                            s.p50_ns as f64 / 1e3,
+                            s.p99_ns as f64 / 1e3,
+                            s.p999_ns as f64 / 1e3
+                        )
+                    })
+                };
+                println!(
+                    "{name}: where the time goes, p50 / p99 / p99.9 µs: capture → frame thread {} | \
+                     stage {} | command sent → received {}",
+                    q(r.stages.inbound),
+                    q(r.stages.stage),
+                    q(r.outbound)
+                );
                 if r.stages.loop_allocs != r.stages.allocs {
                     println!(
                         "{name}: the frame thread's wait loop allocated {} time(s) in all \
@@ -627,6 +820,9 @@ fn parent() -> Result<()> {
                 eprintln!("{name}: {e:#}");
                 failed.push(name);
             }
+        }
+        if let Some(note) = steal_note {
+            println!("{note}");
         }
     }
     println!(
