@@ -55,6 +55,18 @@ enum Command {
     Node(session::NodeArgs),
 }
 
+/// The scene `--scene` defaults to: `assets/scenes/lab.json` of the working directory when
+/// it has one (a checkout, or a lab's own copy), else that of the source tree this binary was
+/// built from, so that `hoapimit` run from any directory finds its built-in scene.
+pub(crate) fn default_scene() -> std::path::PathBuf {
+    let local = std::path::PathBuf::from("assets/scenes/lab.json");
+    if local.exists() {
+        return local;
+    }
+    let built = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/lab.json");
+    if built.exists() { built } else { local }
+}
+
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {

@@ -37,7 +37,7 @@ pub(crate) struct MimicArgs {
     #[arg(long)]
     pub(crate) mapping: Option<PathBuf>,
     /// Scene file (robot, table, box, physics).
-    #[arg(long, default_value = "assets/scenes/lab.json")]
+    #[arg(long, default_value_os_t = crate::default_scene())]
     pub(crate) scene: PathBuf,
     /// Run as fast as possible instead of at the file's frame rate.
     #[arg(long)]

@@ -40,7 +40,7 @@ pub(crate) struct PipelineArgs {
     #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
     /// Scene file (robot, table, box, teacher).
-    #[arg(long, default_value = "assets/scenes/lab.json")]
+    #[arg(long, default_value_os_t = crate::default_scene())]
     pub(crate) scene: PathBuf,
     /// Run every node as a separate `hoapimit node NAME` process instead of a thread.
     #[arg(long)]

@@ -169,3 +169,30 @@ fn retargeting_clamps_to_the_same_limits_the_urdf_declares() {
         );
     }
 }
+
+#[test]
+fn the_built_in_scene_is_found_from_any_working_directory() {
+    // No `assets/` here: the default `--scene` falls back to the source tree's lab scene.
+    let dir = tempfile::tempdir().unwrap();
+    let clip = std::path::Path::new(ROOT).join("assets/mocap/115_02.bvh");
+    let out = Command::new(env!("CARGO_BIN_EXE_hoapimit"))
+        .current_dir(dir.path())
+        .args(["mimic", "--fast", "--json", "--bvh"])
+        .arg(&clip)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // An explicit scene that does not exist is still an error naming it.
+    let out = Command::new(env!("CARGO_BIN_EXE_hoapimit"))
+        .current_dir(dir.path())
+        .args(["mimic", "--fast", "--scene", "nowhere/lab.json", "--bvh"])
+        .arg(&clip)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nowhere/lab.json"));
+}

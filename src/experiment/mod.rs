@@ -78,7 +78,7 @@ pub(crate) struct Common {
     #[arg(long)]
     pub(crate) json: bool,
     /// Scene file (robot, table, box, teacher).
-    #[arg(long, default_value = "assets/scenes/lab.json")]
+    #[arg(long, default_value_os_t = crate::default_scene())]
     pub(crate) scene: PathBuf,
     /// Run every node as a separate process instead of a thread.
     #[arg(long)]
