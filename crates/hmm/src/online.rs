@@ -4,7 +4,7 @@
 //! Every state of every model is laid out flat, states in vector lanes, so that one frame
 //! costs two vector passes over all S states at once: the emissions (one packed triangular
 //! product per state, [`crate::emission::frame_emissions`]) and the log-space forward step
-//! (three exponentials and one logarithm per state, then one exponential for the
+//! (two exponentials and one logarithm per state, then one exponential for the
 //! likelihood). Models follow each other in the flat order; a state's predecessors j−2, j−1
 //! and j are read at fixed offsets, with −∞ transition weights where they belong to another
 //! model, so the pass never needs to know where a model ends.
@@ -39,7 +39,7 @@ struct Filter {
 
 /// An incremental forward filter over every model of a database, fed one frame at a time.
 ///
-/// Each frame costs one Gaussian evaluation, four exponentials and one logarithm per state,
+/// Each frame costs one Gaussian evaluation, three exponentials and one logarithm per state,
 /// all in vector lanes, and no allocation: every buffer is sized when the recogniser is
 /// built. The forward variables are kept in log space, shifted so that each model's maximum
 /// is zero, and each state's prediction is a log-sum-exp over its (at most three)
@@ -50,7 +50,8 @@ struct Filter {
 ///
 /// The emissions are bit-identical to those of [`Hmm::log_likelihood`]; the logarithms and
 /// exponentials are the crate's own vectorisable ones (within 1 and 2 ulp), so the
-/// likelihoods agree with the batch forward pass to ~1e-13 of their magnitude.
+/// likelihoods agree with the batch forward pass to far better than 1e-11 of their
+/// magnitude (the tested bound).
 #[derive(Debug, Clone)]
 pub struct OnlineRecognizer {
     dim: usize,
