@@ -507,6 +507,61 @@ mod tests {
         }
     }
 
+    /// Every instruction-set copy of the kernels (portable, AVX, AVX2 + FMA, AVX-512F, as far
+    /// as this CPU has them) gives the same bits: Baum-Welch fits (emission pass, E-step
+    /// accumulation) and the online recogniser's log-likelihoods and posterior, frame by
+    /// frame, on a probe that follows a model and on one that keeps leaving them all.
+    #[test]
+    fn every_instruction_set_copy_gives_the_same_bits() {
+        use crate::simd::{Isa, forced};
+        use crate::{CovarianceType, Topology};
+        let run = || {
+            let mut models = Vec::new();
+            for (k, (n, cov)) in [(10, CovarianceType::Full), (7, CovarianceType::Diagonal)]
+                .into_iter()
+                .enumerate()
+            {
+                let cfg = HmmConfig::builder()
+                    .n_states(n)
+                    .topology(Topology::LeftToRightSkip)
+                    .covariance(cov)
+                    .build()
+                    .unwrap();
+                let train = [reach(k as f64, 80, false), reach(k as f64 + 0.1, 90, false)];
+                models.push(Hmm::fit(cfg, &[&train[0], &train[1]]).unwrap().0);
+            }
+            let mut bits: Vec<u64> = Vec::new();
+            for h in &models {
+                for g in h.states() {
+                    bits.extend(g.mean().iter().chain(g.covariance()).map(|v| v.to_bits()));
+                }
+                bits.extend(h.transmat().iter().map(|v| v.to_bits()));
+            }
+            let mut rec =
+                OnlineRecognizer::new(models.iter().enumerate().map(|(k, h)| (k as u32, h)))
+                    .unwrap();
+            for far in [false, true] {
+                rec.reset();
+                let probe = reach(1.05, 60, far);
+                for t in 0..probe.len() {
+                    rec.push(probe.frame(t)).unwrap();
+                    bits.extend(rec.log_likelihoods().iter().map(|v| v.to_bits()));
+                    bits.extend(rec.posterior().iter().map(|v| v.to_bits()));
+                }
+            }
+            bits
+        };
+        let portable = forced(Isa::Portable, run);
+        let available = Isa::available();
+        for isa in &available[1..] {
+            assert!(
+                forced(*isa, run) == portable,
+                "{isa:?} differs from the portable copy"
+            );
+        }
+        eprintln!("compared {available:?}");
+    }
+
     #[test]
     fn no_models_and_mismatched_dimensions() {
         let mut empty = OnlineRecognizer::new(std::iter::empty()).unwrap();

@@ -2,13 +2,93 @@
 //!
 //! CI and users build for the generic x86-64 target (SSE2 only), so the vector units of
 //! newer CPUs are reached by compiling a kernel several times and picking a copy when it
-//! is called: [`multiversion!`] wraps an `#[inline(always)]` kernel in an AVX-512F and an
-//! AVX copy and a dispatcher that tests the CPU once per call (a cached atomic load).
+//! is called: [`multiversion!`] wraps an `#[inline(always)]` kernel in an AVX-512F, an
+//! AVX2 + FMA and an AVX copy and a dispatcher that tests the CPU once per call (a cached
+//! atomic load); other targets (aarch64 robot computers) run the portable kernel.
+//!
+//! AVX2 matters on CPUs without AVX-512 (AMD before Zen 4, most laptops): plain AVX has
+//! 256-bit floating point but only 128-bit integer lanes, and the branch-free `exp` and
+//! `ln` below build their powers of two with 64-bit integer arithmetic on the bit patterns,
+//! which AVX2 does in full-width registers.
 //!
 //! The copies give bit-identical results: the kernels only vectorise across independent
 //! lanes (frames, or the fixed accumulators of a sum), Rust never contracts a multiply and
-//! an add into an FMA, and LLVM never reorders floating-point operations, so every lane
-//! performs the same IEEE operations in the same order on every instruction set.
+//! an add into an FMA (enabling the FMA feature only lets code that asks for `mul_add` use
+//! it, and these kernels do not), and LLVM never reorders floating-point operations, so
+//! every lane performs the same IEEE operations in the same order on every instruction set.
+//! Tests run every copy the machine has and compare the bits ([`forced`]).
+
+/// An instruction-set copy of a [`multiversion!`] kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// The kernel as compiled for the build's target (SSE2 on generic x86-64).
+    Portable,
+    /// AVX (Sandy Bridge and later).
+    Avx,
+    /// AVX2 and FMA (Haswell, Zen and later).
+    Avx2Fma,
+    /// AVX-512F (Skylake-SP, Zen 4 and later).
+    Avx512,
+}
+
+impl Isa {
+    /// Every copy this CPU can run, best last.
+    #[cfg(test)]
+    pub(crate) fn available() -> Vec<Isa> {
+        let mut v = vec![Isa::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx") {
+                v.push(Isa::Avx);
+            }
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                v.push(Isa::Avx2Fma);
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                v.push(Isa::Avx512);
+            }
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+thread_local! {
+    static FORCED: std::cell::Cell<Option<Isa>> = const { std::cell::Cell::new(None) };
+}
+
+/// Test builds: runs `f` with every [`multiversion!`] kernel on this thread using copy
+/// `isa` (which the CPU must support, see [`Isa::available`]).
+#[cfg(test)]
+pub(crate) fn forced<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
+    let before = FORCED.with(|c| c.replace(Some(isa)));
+    let r = f();
+    FORCED.with(|c| c.set(before));
+    r
+}
+
+/// The copy a [`multiversion!`] dispatcher should call: the best the CPU has, or in test
+/// builds the one [`forced`] names.
+#[inline]
+pub(crate) fn selected() -> Isa {
+    #[cfg(test)]
+    if let Some(isa) = FORCED.with(std::cell::Cell::get) {
+        return isa;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            return Isa::Avx512;
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            return Isa::Avx2Fma;
+        }
+        if std::is_x86_feature_detected!("avx") {
+            return Isa::Avx;
+        }
+    }
+    Isa::Portable
+}
 
 /// `multiversion!(pub(crate) fn name(a: A, b: B) -> R => kernel);` defines `name`, which
 /// calls the `#[inline(always)]` function `kernel` compiled for the best instruction set
@@ -23,17 +103,23 @@ macro_rules! multiversion {
                 fn avx512($($arg: $ty),*) $(-> $ret)? {
                     $kernel($($arg),*)
                 }
+                #[target_feature(enable = "avx2,fma")]
+                fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $kernel($($arg),*)
+                }
                 #[target_feature(enable = "avx")]
                 fn avx($($arg: $ty),*) $(-> $ret)? {
                     $kernel($($arg),*)
                 }
-                if std::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the running CPU supports AVX-512F (checked just above).
-                    return unsafe { avx512($($arg),*) };
-                }
-                if std::is_x86_feature_detected!("avx") {
-                    // SAFETY: the running CPU supports AVX (checked just above).
-                    return unsafe { avx($($arg),*) };
+                match $crate::simd::selected() {
+                    // SAFETY: `selected` names a copy only if the running CPU supports it
+                    // (in tests, `forced` requires the same).
+                    $crate::simd::Isa::Avx512 => return unsafe { avx512($($arg),*) },
+                    // SAFETY: as above (AVX2 and FMA detected).
+                    $crate::simd::Isa::Avx2Fma => return unsafe { avx2($($arg),*) },
+                    // SAFETY: as above (AVX detected).
+                    $crate::simd::Isa::Avx => return unsafe { avx($($arg),*) },
+                    $crate::simd::Isa::Portable => {}
                 }
             }
             $kernel($($arg),*)
