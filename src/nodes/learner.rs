@@ -97,6 +97,9 @@ pub(crate) struct ScoreRow {
 /// What the learner did in one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct LearnerReport {
+    /// Robot ticks commanded: the run's simulated lab time is `ticks` × 1/120 s.
+    #[serde(default)]
+    pub(crate) ticks: u64,
     pub(crate) frames: u64,
     pub(crate) world_states: u64,
     pub(crate) segments: Vec<SegmentRow>,
@@ -129,6 +132,10 @@ const RANK_TEACHER_FRAME: u8 = 3;
 
 type Key = (u64, u8, u32, u64);
 
+/// Most ticks the learner commands ahead of the inputs it has applied (see
+/// [`Node::command_ahead`]); well inside the robot's 512-sample command queue.
+const MAX_AHEAD: u64 = 32;
+
 struct Ports {
     mocap: Subscriber<MocapFrame>,
     poses: Subscriber<RetargetedPose>,
@@ -160,6 +167,9 @@ struct Node<'a> {
     last_blocked: usize,
     last_target: [f64; 9],
     reset_requested: bool,
+    /// Capture time of the last reset command sent (0: none): until its box-reset event is
+    /// applied, no command is sent ahead.
+    reset_sent_ns: u64,
     mimic_pose: Option<[f64; 9]>,
     /// One sequence per topic, so that a gap in any of them means a lost message.
     stamp_recognition: Stamper,
@@ -273,11 +283,56 @@ impl Node<'_> {
             // Command k answers everything up to tick k − 1.
             let due = t0 + (self.next_command - 1) * FRAME_PERIOD_NS <= bound;
             if !due {
-                return Ok(false);
+                self.command_ahead(ports, t0, teacher, bound)?;
+                return Ok(self.stopped.is_some());
             }
             self.command(ports, t0)?;
             if self.stopped.is_some() {
                 return Ok(true);
+            }
+        }
+    }
+
+    /// Sends the commands whose content no input still to come can change, up to
+    /// [`MAX_AHEAD`] ticks beyond what is applied, so that the robot steps them while the
+    /// learner works instead of each tick waiting for a round trip (on this VM a sleeping
+    /// thread takes 50–200 µs to wake: the lockstep spent most of a fast run waking up).
+    ///
+    /// Command k depends on the player, a requested reset, the mode and the mimic pose. The
+    /// inputs between what is applied (`bound`) and tick k − 1 leave all of them as they are
+    /// when: the teacher's are known that far (`teacher`) and none of them is a key (a key can
+    /// change anything) and the mode is not mimic (whose frames are the commands); no reset
+    /// is requested or still unanswered (its box-reset event re-arms the learner); the
+    /// learner says robot observations before tick k − 1 are inert
+    /// ([`Learner::robot_inert_until`]); and a playback in progress has frames left (its end
+    /// is an input of its own). Then the commands are exactly those the lockstep would send,
+    /// only earlier.
+    fn command_ahead(&mut self, ports: &Ports, t0: u64, teacher: u64, bound: u64) -> Result<()> {
+        let applied_tick = bound.saturating_sub(t0) / FRAME_PERIOD_NS;
+        let first_key = self
+            .queue
+            .iter()
+            .find(|(_, item)| matches!(item, Item::Key(_)))
+            .map_or(u64::MAX, |(key, _)| key.0);
+        if self.learner.mode() == Mode::Mimic || self.reset_requested || self.reset_sent_ns > bound
+        {
+            return Ok(());
+        }
+        let inert = self.learner.robot_inert_until();
+        loop {
+            let answers = t0 + (self.next_command - 1) * FRAME_PERIOD_NS;
+            let playing_on = self.player.as_ref().is_none_or(|(p, _)| !p.is_done());
+            if self.next_command > applied_tick + MAX_AHEAD
+                || answers > teacher
+                || answers >= first_key
+                || answers >= inert
+                || !playing_on
+            {
+                return Ok(());
+            }
+            self.command(ports, t0)?;
+            if self.stopped.is_some() || self.reset_requested {
+                return Ok(());
             }
         }
     }
@@ -523,6 +578,7 @@ impl Node<'_> {
         };
         if self.reset_requested {
             self.reset_requested = false;
+            self.reset_sent_ns = t;
             self.player = None;
             self.last_target = self.rest;
             c.flags |= COMMAND_RESET_WORLD;
@@ -703,6 +759,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         last_blocked: 0,
         last_target: scene.robot.rest_pose,
         reset_requested: false,
+        reset_sent_ns: 0,
         mimic_pose: None,
         stamp_recognition: Stamper::new(SOURCE_LEARNER),
         stamp_decision: Stamper::new(SOURCE_LEARNER),
@@ -712,6 +769,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         attempts: 0,
         stopped: None,
         report: LearnerReport {
+            ticks: 0,
             frames: 0,
             world_states: 0,
             segments: Vec::new(),
@@ -747,6 +805,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         }
     })?;
     let mut report = node.report;
+    report.ticks = node.next_command - 1;
     report.stopped_by = node
         .stopped
         .unwrap_or_else(|| "a stop request before the run's end".into());

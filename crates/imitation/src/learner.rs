@@ -363,6 +363,30 @@ impl Learner {
         self.armed
     }
 
+    /// The capture time before which a robot observation changes nothing but
+    /// [`Learner::robot_observation`]: it produces no output, records no attempt, starts no
+    /// selection and lets no deadline pass. `0` when the very next one may act (imitate mode,
+    /// armed, nothing in flight), `u64::MAX` when none can (watch, mimic, idle or disarmed
+    /// with no attempt in flight).
+    ///
+    /// A runtime that steps the robot in lockstep with the learner uses it to send commands
+    /// ahead of the robot's observations without changing a single one of them: only
+    /// observations from this time on can change what the learner asks for next. Teacher
+    /// inputs and events are not covered (an event can change anything).
+    #[must_use]
+    pub fn robot_inert_until(&self) -> u64 {
+        match &self.pending {
+            None if self.mode == Mode::Imitate && self.armed => 0,
+            None => u64::MAX,
+            // The attempt ends with the first observation `settle_ns` after its playback
+            // finished, or once its deadline has passed without a finish.
+            Some(p) => match p.finished_ns {
+                Some(fin) => fin.saturating_add(self.model.config.settle_ns),
+                None => p.deadline_ns,
+            },
+        }
+    }
+
     /// Saves the model atomically (see [`Model::save`]).
     ///
     /// # Errors

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{Gesture, Noise, REST, Session, attempt_result, gesture, held, on_table};
+use common::{FRAME_NS, Gesture, Noise, REST, Session, attempt_result, gesture, held, on_table};
 use imitation::bayes_selector::sparse_histogram::ConditionalTable;
 use imitation::{Config, Event, Mode, Model, Output, SegmentationMode, SegmenterConfig};
 
@@ -342,4 +342,54 @@ fn automatic_segmentation_survives_mode_switches_during_rest() {
         assert_eq!(pair[0].change.s_end, held(0.0));
         assert_eq!(pair[1].change.s_end, on_table(0.0));
     }
+}
+
+/// What a runtime may rely on to command the robot ahead of its observations: the learner
+/// names the time from which a robot observation can act, and observations before it change
+/// nothing but the latest observation.
+#[test]
+fn robot_observations_are_inert_exactly_where_the_learner_says() {
+    let config = common::config_builder().build().unwrap();
+    let mut s = Session::new(config);
+    let mut noise = Noise::new(5);
+    // Idle and watch: no observation can act.
+    assert_eq!(s.learner.robot_inert_until(), u64::MAX);
+    s.mode(Mode::Watch);
+    assert_eq!(s.learner.robot_inert_until(), u64::MAX);
+    let one = demo(&mut s, Gesture::OneHand, 0, &mut noise);
+    demo(&mut s, Gesture::TwoHands, 1, &mut noise);
+    s.event(Event::CaptureGoal {
+        object: Some(held(0.0)),
+    });
+    assert_eq!(s.learner.robot_inert_until(), u64::MAX);
+    // Imitate, armed, nothing in flight: the next observation selects.
+    s.mode(Mode::Imitate);
+    assert!(s.learner.is_armed());
+    assert_eq!(s.learner.robot_inert_until(), 0);
+    let out = s.robot(on_table(0.0));
+    assert!(out.iter().any(|o| matches!(o, Output::PlayRequest { .. })));
+    // In flight, playback not finished: inert until the attempt's deadline.
+    let deadline = s.learner.robot_inert_until();
+    assert!(deadline > s.now && deadline < u64::MAX, "{deadline}");
+    let before = serde_json::to_vec(s.learner.model()).unwrap();
+    for _ in 0..50 {
+        assert!(
+            s.robot(on_table(0.001)).is_empty(),
+            "an inert observation acts"
+        );
+    }
+    assert_eq!(serde_json::to_vec(s.learner.model()).unwrap(), before);
+    assert!(s.learner.pending_attempt().is_some());
+    // Playback finished: inert until it has settled (settle_ns after the finish), and the
+    // first observation from then on records the attempt.
+    s.event(Event::PlaybackFinished);
+    let until = s.learner.robot_inert_until();
+    assert!(until <= s.now + FRAME_NS, "{until} vs {}", s.now);
+    let result = s.robot(outcome(one)(one));
+    assert!(attempt_result(&result).is_some());
+    // Recorded, not re-armed until the box is put back (OnReset): nothing can act.
+    assert!(!s.learner.is_armed());
+    assert_eq!(s.learner.robot_inert_until(), u64::MAX);
+    s.event(Event::BoxReset);
+    assert_eq!(s.learner.robot_inert_until(), 0);
 }
