@@ -187,6 +187,12 @@ fn the_lift_switches_to_two_hands_and_stays_there_on_at_least_9_of_10_seeds() {
     let swept = results.iter().find(|r| u(&r["seed"]) == 3).unwrap();
     assert_eq!(alone["iterations"], swept["iterations"]);
     assert_eq!(alone["actions"], swept["actions"]);
+    // The lab time simulated is part of the result (its speed is `sim_s / wall_s`): the same
+    // for a seed however it ran, and 25 demonstrations plus 40 attempts of several seconds.
+    assert_eq!(alone["sim_s"], swept["sim_s"]);
+    let sim_s = f(&alone["sim_s"]);
+    assert!((200.0..800.0).contains(&sim_s), "sim_s {sim_s}");
+    assert!(f(&alone["wall_s"]) > 0.0);
     let log = alone_dir.path().join("lift-seed3.mcap");
     let bytes = std::fs::read(&log).expect("the MCAP log");
     assert!(

@@ -85,6 +85,8 @@ pub(crate) struct InstructorsResult {
     pub(crate) figures: Vec<std::path::PathBuf>,
     pub(crate) log: Option<std::path::PathBuf>,
     pub(crate) wall_s: f64,
+    /// Lab time simulated (seconds): `sim_s / wall_s` is the speed against real time.
+    pub(crate) sim_s: f64,
 }
 
 /// Runs one seed.
@@ -169,6 +171,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
         figures,
         log: o.log,
         wall_s: o.wall_s,
+        sim_s: o.sim_s,
     };
     if let Some(dir) = &c.out {
         super::write_json(dir, &format!("instructors-seed{seed}"), &result)?;
@@ -180,12 +183,14 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
 pub(crate) fn show(r: &InstructorsResult) {
     println!(
         "experiment instructors (seed {}): {} one-hand pickups, {} action(s) found; all the \
-         same action: {}; {:.1} s",
+         same action: {}; {:.1} s for {:.0} s of lab time ({:.0}× real time)",
         r.seed,
         r.demonstrations,
         r.actions_found,
         if r.same_action { "yes" } else { "no" },
-        r.wall_s
+        r.wall_s,
+        r.sim_s,
+        super::real_time_factor(r.sim_s, r.wall_s)
     );
     println!("  instructor  speed  action  frames  ln p / frame  Viterbi path (state×frames)");
     for p in &r.paths {
@@ -210,6 +215,8 @@ pub(crate) struct InstructorsSweep {
     pub(crate) same_action: usize,
     pub(crate) actions_found: Option<Spread>,
     pub(crate) wall_s: Option<Spread>,
+    /// Simulated over wall time per seed.
+    pub(crate) real_time_factor: Option<Spread>,
 }
 
 impl std::fmt::Display for InstructorsSweep {
@@ -223,7 +230,10 @@ impl std::fmt::Display for InstructorsSweep {
             writeln!(f, "  actions found: {s}")?;
         }
         if let Some(s) = &self.wall_s {
-            write!(f, "  wall time per seed (s): {s}")?;
+            writeln!(f, "  wall time per seed (s): {s}")?;
+        }
+        if let Some(s) = &self.real_time_factor {
+            write!(f, "  times real time (sim_s / wall_s): {s}")?;
         }
         Ok(())
     }
@@ -240,6 +250,11 @@ pub(crate) fn sweep(rs: &[InstructorsResult]) -> InstructorsSweep {
                 .collect::<Vec<_>>(),
         ),
         wall_s: super::spread(&rs.iter().map(|r| r.wall_s).collect::<Vec<_>>()),
+        real_time_factor: super::spread(
+            &rs.iter()
+                .map(|r| super::real_time_factor(r.sim_s, r.wall_s))
+                .collect::<Vec<_>>(),
+        ),
     }
 }
 

@@ -115,6 +115,8 @@ pub(crate) struct LiftResult {
     pub(crate) figures: Vec<std::path::PathBuf>,
     pub(crate) log: Option<std::path::PathBuf>,
     pub(crate) wall_s: f64,
+    /// Lab time simulated (seconds): `sim_s / wall_s` is the speed against real time.
+    pub(crate) sim_s: f64,
 }
 
 /// "human" / "robot" / "none" for the learner's "P_h" / "P_r" / "none".
@@ -239,6 +241,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<LiftResult> {
         figures,
         log: o.log.clone(),
         wall_s: o.wall_s,
+        sim_s: o.sim_s,
     };
     if let Some(dir) = &c.out {
         super::write_json(dir, &format!("lift-seed{seed}"), &result)?;
@@ -376,8 +379,14 @@ fn draw(
 pub(crate) fn show(r: &LiftResult) {
     println!(
         "experiment lift (seed {}): {} demonstrations ({} two-handed), {} actions found, \
-         {:.1} s",
-        r.seed, r.demonstrations, r.two_handed_demonstrations, r.actions_found, r.wall_s
+         {:.1} s for {:.0} s of lab time ({:.0}× real time)",
+        r.seed,
+        r.demonstrations,
+        r.two_handed_demonstrations,
+        r.actions_found,
+        r.wall_s,
+        r.sim_s,
+        super::real_time_factor(r.sim_s, r.wall_s)
     );
     println!("  action  hands  demonstrated                          tries  ok");
     for a in &r.actions {
@@ -436,6 +445,8 @@ pub(crate) struct LiftSweep {
     pub(crate) success_rate: Option<Spread>,
     pub(crate) last10_success_rate: Option<Spread>,
     pub(crate) wall_s: Option<Spread>,
+    /// Simulated over wall time per seed.
+    pub(crate) real_time_factor: Option<Spread>,
 }
 
 impl std::fmt::Display for LiftSweep {
@@ -455,6 +466,7 @@ impl std::fmt::Display for LiftSweep {
             ("success rate (40 iterations)", &self.success_rate),
             ("success rate (last 10)", &self.last10_success_rate),
             ("wall time per seed (s)", &self.wall_s),
+            ("times real time (sim_s / wall_s)", &self.real_time_factor),
         ];
         if super::write_spread_rows(f, &rows)? {
             writeln!(f)?;
@@ -483,6 +495,7 @@ pub(crate) fn sweep(rs: &[LiftResult]) -> LiftSweep {
         }),
         last10_success_rate: opt(&|r| Some(r.last10_successes as f64 / 10.0)),
         wall_s: opt(&|r| Some(r.wall_s)),
+        real_time_factor: opt(&|r| Some(super::real_time_factor(r.sim_s, r.wall_s))),
     }
 }
 

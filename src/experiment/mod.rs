@@ -88,6 +88,11 @@ pub(crate) struct Common {
     pub(crate) realtime: bool,
 }
 
+/// `sim_s / wall_s`: how many times faster than real time a run simulated the lab.
+pub(crate) fn real_time_factor(sim_s: f64, wall_s: f64) -> f64 {
+    if wall_s > 0.0 { sim_s / wall_s } else { 0.0 }
+}
+
 /// What one pipeline run of an experiment produced.
 pub(crate) struct Outcome {
     pub(crate) report: LearnerReport,
@@ -96,6 +101,8 @@ pub(crate) struct Outcome {
     /// The scripted kind of every demonstration, in order (ground truth).
     pub(crate) script: Vec<ActionKind>,
     pub(crate) wall_s: f64,
+    /// Lab time the run simulated (its robot ticks at 120 Hz).
+    pub(crate) sim_s: f64,
     /// The MCAP log, when `--out` was given.
     pub(crate) log: Option<PathBuf>,
 }
@@ -191,11 +198,13 @@ pub(crate) fn run_pipeline_with(
     if !keep_db {
         let _ = std::fs::remove_file(&db);
     }
+    let sim_s = report.ticks as f64 * pipeline::FRAME_PERIOD_NS as f64 * 1e-9;
     Ok(Outcome {
         report,
         model,
         script,
         wall_s,
+        sim_s,
         log,
     })
 }

@@ -191,6 +191,8 @@ pub(crate) struct MultistepResult {
     pub(crate) figures: Vec<std::path::PathBuf>,
     pub(crate) log: Option<std::path::PathBuf>,
     pub(crate) wall_s: f64,
+    /// Lab time simulated (seconds): `sim_s / wall_s` is the speed against real time.
+    pub(crate) sim_s: f64,
 }
 
 fn cm(s: &[f64; 9]) -> [f64; 3] {
@@ -420,6 +422,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<MultistepResult> {
         figures: Vec::new(),
         log: o.log.clone(),
         wall_s: o.wall_s,
+        sim_s: o.sim_s,
     };
     if let Some(dir) = &c.out {
         result.figures = draw(dir, &o, &result)?;
@@ -433,8 +436,13 @@ pub(crate) fn show(r: &MultistepResult) {
     println!(
         "experiment multistep (seed {}): {} demonstrations ({PAIRS} pairs: a push to the \
          left, then one forward from where it left the box; {SINGLES} pushes to the right), \
-         {} actions found, {:.1} s",
-        r.seed, r.demonstrations, r.actions_found, r.wall_s
+         {} actions found, {:.1} s for {:.0} s of lab time ({:.0}× real time)",
+        r.seed,
+        r.demonstrations,
+        r.actions_found,
+        r.wall_s,
+        r.sim_s,
+        super::real_time_factor(r.sim_s, r.wall_s)
     );
     for a in &r.actions {
         println!(
@@ -540,6 +548,8 @@ pub(crate) struct MultistepSweep {
     pub(crate) teacher_second_push_x_cm: Option<Spread>,
     pub(crate) actions_found: Option<Spread>,
     pub(crate) wall_s: Option<Spread>,
+    /// Simulated over wall time per seed.
+    pub(crate) real_time_factor: Option<Spread>,
 }
 
 impl std::fmt::Display for MultistepSweep {
@@ -578,6 +588,7 @@ impl std::fmt::Display for MultistepSweep {
             ),
             ("actions found", &self.actions_found),
             ("wall time per seed (s)", &self.wall_s),
+            ("times real time (sim_s / wall_s)", &self.real_time_factor),
         ];
         super::write_spread_rows(f, &rows).map(|_| ())
     }
@@ -620,6 +631,11 @@ pub(crate) fn sweep(rs: &[MultistepResult]) -> MultistepSweep {
                 .collect::<Vec<_>>(),
         ),
         wall_s: super::spread(&rs.iter().map(|r| r.wall_s).collect::<Vec<_>>()),
+        real_time_factor: super::spread(
+            &rs.iter()
+                .map(|r| super::real_time_factor(r.sim_s, r.wall_s))
+                .collect::<Vec<_>>(),
+        ),
     }
 }
 /// The box's path over the attempts, seen from above (Y across, X up the page) and from the

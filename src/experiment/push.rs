@@ -79,6 +79,8 @@ pub(crate) struct PushResult {
     pub(crate) figures: Vec<std::path::PathBuf>,
     pub(crate) log: Option<std::path::PathBuf>,
     pub(crate) wall_s: f64,
+    /// Lab time simulated (seconds): `sim_s / wall_s` is the speed against real time.
+    pub(crate) sim_s: f64,
 }
 
 /// Runs one seed.
@@ -190,6 +192,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<PushResult> {
         figures,
         log: o.log,
         wall_s: o.wall_s,
+        sim_s: o.sim_s,
     };
     if let Some(dir) = &c.out {
         super::write_json(dir, &format!("push-seed{seed}"), &result)?;
@@ -201,8 +204,15 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<PushResult> {
 pub(crate) fn show(r: &PushResult) {
     println!(
         "experiment push (seed {}): {} demonstrations, {} actions found, {}/{} labelled \
-         correctly, {:.1} s",
-        r.seed, r.demonstrations, r.actions_found, r.labelled_correctly, r.demonstrations, r.wall_s
+         correctly, {:.1} s for {:.0} s of lab time ({:.0}× real time)",
+        r.seed,
+        r.demonstrations,
+        r.actions_found,
+        r.labelled_correctly,
+        r.demonstrations,
+        r.wall_s,
+        r.sim_s,
+        super::real_time_factor(r.sim_s, r.wall_s)
     );
     println!("  action  demonstrated                        matched        n_h  mean end (cm)");
     for a in &r.actions {
@@ -229,6 +239,8 @@ pub(crate) struct PushSweep {
     pub(crate) actions_found: Option<Spread>,
     pub(crate) labelled_correctly: Option<Spread>,
     pub(crate) wall_s: Option<Spread>,
+    /// Simulated over wall time per seed.
+    pub(crate) real_time_factor: Option<Spread>,
 }
 
 impl std::fmt::Display for PushSweep {
@@ -245,7 +257,10 @@ impl std::fmt::Display for PushSweep {
             writeln!(f, "  labelled correctly: {s}")?;
         }
         if let Some(s) = &self.wall_s {
-            write!(f, "  wall time per seed (s): {s}")?;
+            writeln!(f, "  wall time per seed (s): {s}")?;
+        }
+        if let Some(s) = &self.real_time_factor {
+            write!(f, "  times real time (sim_s / wall_s): {s}")?;
         }
         Ok(())
     }
@@ -263,6 +278,7 @@ pub(crate) fn sweep(rs: &[PushResult]) -> PushSweep {
         actions_found: col(&|r| r.actions_found as f64),
         labelled_correctly: col(&|r| r.labelled_correctly as f64),
         wall_s: col(&|r| r.wall_s),
+        real_time_factor: col(&|r| super::real_time_factor(r.sim_s, r.wall_s)),
     }
 }
 
