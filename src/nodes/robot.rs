@@ -40,12 +40,6 @@ fn world_state(world: &sim::World, header: pipeline::Header) -> WorldState {
     w
 }
 
-/// Below these speeds (m/s, rad/s) for [`REST_FRAMES`] frames in a row, every body of the world
-/// counts as at rest: a freshly built world settles there within about 30 frames and then
-/// only creeps by floating-point noise (≈ 4 µm/s, 3e-5 rad/s).
-const REST_SPEEDS: (f64, f64) = (1e-4, 1e-3);
-const REST_FRAMES: u32 = 60;
-
 /// Runs the node until stopped.
 pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     let commands = ctx.subscriber::<RobotCommand>()?;
@@ -61,12 +55,6 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     let mut next = 1u64;
     let mut unknown = 0u64;
     let mut resets_done = 0u64;
-    // While the robot only watches (every command so far a hold, no reset), nothing acts on
-    // its world: once that is at rest it is no longer simulated, frames only pass. Stepping
-    // it cost a third of a watch-only run's CPU for nothing but the box's creep of a few
-    // µm/s; the first command that moves anything, or a reset, ends this for the run.
-    let mut untouched = true;
-    let mut frames_at_rest = 0u32;
     ctx.wait_loop(&[&commands], Duration::from_millis(100), |_| {
         commands.drain(|c| {
             if c.header.sequence >= next {
@@ -80,7 +68,6 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
                 // The human puts the box back, as precisely as the scene says: seeded by the
                 // run and the reset's number, so a replay puts it back the same way.
                 resets_done += 1;
-                untouched = false;
                 let seed = run
                     .seed
                     .wrapping_mul(0x9E37_79B9_7F4A_7C15)
@@ -97,7 +84,6 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
             } else {
                 match CommandMode::from_code(c.mode) {
                     Some(CommandMode::Mimic | CommandMode::Playback) => {
-                        untouched = false;
                         // The learner's player already clamped and guard-checked the pose;
                         // the world refuses only non-finite targets (then it holds).
                         if world.command(&c.joints).is_err() {
@@ -111,14 +97,8 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
                     }
                 }
             }
-            if untouched && frames_at_rest >= REST_FRAMES {
-                world.idle_frame();
-            } else {
-                world.step();
-                let (v, w) = world.max_speeds();
-                let at_rest = v < REST_SPEEDS.0 && w < REST_SPEEDS.1;
-                frames_at_rest = if at_rest { frames_at_rest + 1 } else { 0 };
-            }
+            // A world at rest with its set-point held is not simulated (`sim::World`).
+            world.step();
             world_pub.send(&world_state(&world, states.stamp(t)))?;
             next += 1;
         }

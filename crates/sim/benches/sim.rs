@@ -1,6 +1,7 @@
 //! Hot paths of the robot side, compared with the 120 Hz frame budget (8.33 ms):
 //! one simulated frame (robot + box, all substeps) idle and while squeezing the box,
-//! one collision-guard check, forward kinematics of one pose.
+//! the teacher's world per frame of a demonstration (push, two-handed lift), one
+//! collision-guard check, forward kinematics of one pose.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -13,12 +14,19 @@ use sim::{
 
 const BUDGET_S: f64 = 1.0 / 120.0;
 
+/// The shipped lab, or the scene file named by `SIM_BENCH_SCENE` (to compare physics
+/// settings: substeps, solver iterations).
 fn lab() -> (Scene, RobotModel) {
-    let scene = Scene::from_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../assets/scenes/lab.json"
-    ))
-    .expect("scene");
+    let path = std::env::var_os("SIM_BENCH_SCENE").map_or_else(
+        || {
+            std::path::PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../assets/scenes/lab.json"
+            ))
+        },
+        std::path::PathBuf::from,
+    );
+    let scene = Scene::from_file(&path).expect("scene");
     let model = RobotModel::from_urdf_file(scene.urdf_path()).expect("urdf");
     (scene, model)
 }
@@ -35,6 +43,8 @@ fn squeezing_world(scene: &Scene, model: &RobotModel) -> World {
         )
         .expect("demo");
     let mut world = World::new(scene, model).expect("world");
+    // Always simulated: a still grip would otherwise come to rest and skip its frames.
+    world.set_rest_skip(false);
     let guard = CollisionGuard::new(model);
     let (w, d) = bin_means(&demo.joint_trajectory(), 10, world.frame_dt()).expect("bins");
     let mut player = ActionPlayer::new(
@@ -60,8 +70,13 @@ fn benches_fn(c: &mut Criterion) {
     let (scene, model) = lab();
     let guard = CollisionGuard::new(&model);
 
+    // At rest and holding: frames pass unsimulated (`World`'s rest skip), after the world
+    // has settled; the same world simulated anyway is the physics' own idle cost.
     let mut idle = World::new(&scene, &model).expect("world");
     c.bench_function("sim_frame_idle", |b| b.iter(|| idle.step()));
+    let mut awake = World::new(&scene, &model).expect("world");
+    awake.set_rest_skip(false);
+    c.bench_function("sim_frame_idle_simulated", |b| b.iter(|| awake.step()));
 
     let mut held = squeezing_world(&scene, &model);
     c.bench_function("sim_frame_squeezing_box", |b| b.iter(|| held.step()));
@@ -84,6 +99,22 @@ fn benches_fn(c: &mut Criterion) {
                 .expect("finite")
         })
     });
+    // The teacher's world: one whole demonstration (its rebuild, IK keyframes and every
+    // frame); `budget_report` divides by the frames.
+    let mut teacher = Teacher::new(&scene, &model).expect("teacher");
+    let roster = Instructor::roster();
+    for (name, kind) in [
+        ("teacher_push_forward", ActionKind::PushForward),
+        ("teacher_lift_two_hands", ActionKind::LiftTwoHands),
+    ] {
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                teacher
+                    .demonstrate(Action::plain(kind), &roster[0], 1, 0.0)
+                    .expect("demo")
+            })
+        });
+    }
     c.bench_function("forward_kinematics", |b| {
         b.iter(|| model.forward_kinematics(black_box(&free)))
     });
@@ -108,12 +139,38 @@ fn budget_report() {
     let (scene, model) = lab();
     let guard = CollisionGuard::new(&model);
     let mut idle = World::new(&scene, &model).expect("world");
+    let mut awake = World::new(&scene, &model).expect("world");
+    awake.set_rest_skip(false);
     let mut held = squeezing_world(&scene, &model);
     let mut buf = Vec::with_capacity(guard.pairs().len());
     let free = hug();
+    let mut teacher = Teacher::new(&scene, &model).expect("teacher");
+    let roster = Instructor::roster();
+    let per_frame = |teacher: &mut Teacher, kind| {
+        let frames = teacher
+            .demonstrate(Action::plain(kind), &roster[0], 1, 0.0)
+            .expect("demo")
+            .frames
+            .len();
+        mean(20, || {
+            black_box(
+                teacher
+                    .demonstrate(Action::plain(kind), &roster[0], 1, 0.0)
+                    .expect("demo"),
+            );
+        }) / frames as f64
+    };
+    let teacher_push = per_frame(&mut teacher, ActionKind::PushForward);
+    let teacher_lift = per_frame(&mut teacher, ActionKind::LiftTwoHands);
     let rows = [
-        ("sim frame, idle (2 substeps)", mean(2000, || idle.step())),
+        (
+            "sim frame, idle (at rest: skipped)",
+            mean(2000, || idle.step()),
+        ),
+        ("sim frame, idle, simulated", mean(2000, || awake.step())),
         ("sim frame, squeezing the box", mean(2000, || held.step())),
+        ("teacher frame, push forward", teacher_push),
+        ("teacher frame, two-handed lift", teacher_lift),
         (
             "guard check (free pose)",
             mean(100_000, || {

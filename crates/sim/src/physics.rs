@@ -418,6 +418,12 @@ impl Station {
         }
     }
 
+    /// Whether the next frame keeps the set-point where it is (a hold, or a command to the
+    /// pose already set).
+    pub(crate) fn is_holding(&self) -> bool {
+        self.prev_target == self.target
+    }
+
     /// Hold the current set-point (no motion within the next frame).
     pub(crate) fn hold(&mut self) {
         self.prev_target = self.target;
@@ -437,7 +443,11 @@ impl Station {
             before_substep(&mut self.world);
             self.world.step();
         }
+        // The set-point's rate belonged to this frame: a frame stepped without a new command
+        // holds (its velocity feed-forward would otherwise keep driving the joints, and a
+        // joint would settle ~damping·rate/stiffness past its set-point).
         self.prev_target = self.target;
+        self.target_rate = [0.0; N_DOF];
         self.frame += 1;
     }
 

@@ -161,6 +161,12 @@ pub struct TeacherSpec {
     pub station: StationSpec,
     /// The teacher's hands.
     pub hand: ClawSpec,
+    /// Substeps and solver iterations of the teacher's world, if they differ from the
+    /// robot's (`physics`; the frame rate and gravity must be the same). Its world matters
+    /// only for how the box moves: its claws pinch, its arms are gravity compensated and
+    /// stiff, so it needs less of the solver than the robot's squeeze does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics: Option<PhysicsSpec>,
 }
 
 /// A whole scene.
@@ -215,6 +221,21 @@ impl Check<'_> {
             None => Ok(()),
             Some(i) => Err(self.err(format!("{element}[{i}]"), "must be finite")),
         }
+    }
+    fn physics(&self, p: &str, s: &PhysicsSpec) -> Result<()> {
+        self.range(
+            &format!("{p}.frame_rate_hz"),
+            s.frame_rate_hz,
+            10.0,
+            10_000.0,
+        )?;
+        if !(1..=64).contains(&s.substeps) {
+            return Err(self.err(format!("{p}.substeps"), "must be in 1..=64"));
+        }
+        if !(1..=64).contains(&s.solver_iterations) {
+            return Err(self.err(format!("{p}.solver_iterations"), "must be in 1..=64"));
+        }
+        self.range(&format!("{p}.gravity"), s.gravity, 0.0, 100.0)
     }
     fn sizes(&self, element: &str, v: &[f64; 3], hi: f64) -> Result<()> {
         for (i, &s) in v.iter().enumerate() {
@@ -314,19 +335,16 @@ impl Scene {
         if self.urdf.trim().is_empty() {
             return Err(c.err("urdf", "must name the robot's URDF file"));
         }
-        c.range(
-            "physics.frame_rate_hz",
-            self.physics.frame_rate_hz,
-            10.0,
-            10_000.0,
-        )?;
-        if !(1..=64).contains(&self.physics.substeps) {
-            return Err(c.err("physics.substeps", "must be in 1..=64"));
+        c.physics("physics", &self.physics)?;
+        if let Some(p) = &self.teacher.physics {
+            c.physics("teacher.physics", p)?;
+            if p.frame_rate_hz != self.physics.frame_rate_hz || p.gravity != self.physics.gravity {
+                return Err(c.err(
+                    "teacher.physics",
+                    "frame_rate_hz and gravity must equal the scene's physics",
+                ));
+            }
         }
-        if !(1..=64).contains(&self.physics.solver_iterations) {
-            return Err(c.err("physics.solver_iterations", "must be in 1..=64"));
-        }
-        c.range("physics.gravity", self.physics.gravity, 0.0, 100.0)?;
         c.sizes("box.size", &self.box_spec.size, 10.0)?;
         c.positive("box.mass", self.box_spec.mass, 1000.0)?;
         c.range("box.friction", self.box_spec.friction, 0.0, 5.0)?;
@@ -391,6 +409,33 @@ pub(crate) mod tests {
         assert_eq!(s.physics.frame_rate_hz, 120.0);
         assert!(s.urdf_path().ends_with("hoap2.urdf"));
         assert!(s.urdf_path().exists());
+    }
+
+    #[test]
+    fn the_teacher_may_have_its_own_substeps_but_not_its_own_clock() {
+        let good = std::fs::read_to_string(lab_path()).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&good).unwrap();
+        let mut w = v.clone();
+        w["teacher"]["physics"] = serde_json::json!({
+            "frame_rate_hz": 120.0, "substeps": 1, "solver_iterations": 2, "gravity": 9.81
+        });
+        let s =
+            Scene::from_json_str(&w.to_string(), "t.json", lab_path().parent().unwrap()).unwrap();
+        let p = s.teacher.physics.as_ref().unwrap();
+        assert_eq!((p.substeps, p.solver_iterations), (1, 2));
+        assert_eq!(s.physics.substeps, 2, "the robot's settings are its own");
+        w["teacher"]["physics"]["frame_rate_hz"] = serde_json::json!(60.0);
+        let e = err_of(&w.to_string());
+        assert!(
+            e.contains("`teacher.physics`") && e.contains("frame_rate_hz"),
+            "{e}"
+        );
+        let mut w = v;
+        w["teacher"]["physics"] = serde_json::json!({
+            "frame_rate_hz": 120.0, "substeps": 0, "solver_iterations": 2, "gravity": 9.81
+        });
+        let e = err_of(&w.to_string());
+        assert!(e.contains("`teacher.physics.substeps`"), "{e}");
     }
 
     fn err_of(text: &str) -> String {

@@ -418,8 +418,8 @@ impl Teacher {
     /// its seed only, not on what was demonstrated before.
     fn build_world(scene: &Scene, model: &RobotModel) -> Result<(Station, [Claw; 2])> {
         let spec = &scene.teacher;
-        let mut station =
-            Station::build(&scene.physics, &scene.box_spec, &spec.station, model, true)?;
+        let physics = spec.physics.as_ref().unwrap_or(&scene.physics);
+        let mut station = Station::build(physics, &scene.box_spec, &spec.station, model, true)?;
         let forearms = [LinkId::LForearm, LinkId::RForearm];
         let hands = [LinkId::LHand, LinkId::RHand];
         let zero = model.forward_kinematics(&[0.0; N_DOF]);

@@ -58,11 +58,26 @@ pub struct RobotState {
     pub commanded: JointAngles,
 }
 
+/// Below these speeds (m/s, rad/s) for [`REST_FRAMES`] frames in a row, every body of the
+/// world counts as at rest: a freshly built world settles there within about 30 frames and
+/// then only creeps by floating-point noise (≈ 4 µm/s, 3e-5 rad/s).
+const REST_SPEEDS: (f64, f64) = (1e-4, 1e-3);
+const REST_FRAMES: u32 = 60;
+
 /// The simulated robot, its table and the box.
+///
+/// A world at rest whose set-point holds is not simulated: [`World::step`] lets the frame
+/// pass (time advances, the state stays bit for bit). Nothing can move it — the motors hold
+/// their set-point, the box rests on the table or in a still grip — and stepping it would only
+/// add rapier's floating-point creep. Any command that moves the set-point, any reset and any
+/// teleport wakes it. [`World::set_rest_skip`] turns this off.
 pub struct World {
     station: Station,
     model: RobotModel,
     scene: Scene,
+    /// Frames in a row that ended with every body at rest.
+    frames_at_rest: u32,
+    rest_skip: bool,
 }
 
 impl std::fmt::Debug for World {
@@ -85,6 +100,8 @@ impl World {
             station,
             model: model.clone(),
             scene: scene.clone(),
+            frames_at_rest: 0,
+            rest_skip: true,
         })
     }
 
@@ -174,18 +191,33 @@ impl World {
         self.station.hold();
     }
 
-    /// Advance one frame (1/120 s, all substeps).
+    /// Advance one frame (1/120 s, all substeps); a world at rest with its set-point held
+    /// lets the frame pass without simulating it (see [`World`]).
     pub fn step(&mut self) {
+        if self.rest_skip && self.frames_at_rest >= REST_FRAMES && self.station.is_holding() {
+            self.station.frame += 1;
+            return;
+        }
         self.station.step_frame(&mut |_| {});
+        let (v, w) = self.max_speeds();
+        self.frames_at_rest = if v < REST_SPEEDS.0 && w < REST_SPEEDS.1 {
+            self.frames_at_rest.saturating_add(1)
+        } else {
+            0
+        };
     }
 
-    /// Let one frame pass without simulating it: time advances, nothing moves, the state
-    /// stays bit for bit as it is. Only for a world at rest that nothing acts on (the robot
-    /// holding its set-point, see [`World::max_speeds`]), where stepping would only add
-    /// floating-point creep (a box resting on the table drifts by about 1 µm/s in rapier).
-    pub fn idle_frame(&mut self) {
-        self.station.hold();
-        self.station.frame += 1;
+    /// Whether a world at rest skips its frames (on by default); off, every frame is
+    /// simulated (for benchmarks of the physics, or to watch the creep).
+    pub fn set_rest_skip(&mut self, on: bool) {
+        self.rest_skip = on;
+    }
+
+    /// Whether the last [`World::step`] was skipped or would be: the world has been at rest
+    /// long enough and its set-point holds.
+    #[must_use]
+    pub fn is_resting(&self) -> bool {
+        self.rest_skip && self.frames_at_rest >= REST_FRAMES && self.station.is_holding()
     }
 
     /// The fastest any simulated body (robot links and box) moves: (linear m/s, angular
@@ -226,6 +258,7 @@ impl World {
     /// Put the box back at its start, at rest (the human's job in the paper, footnote 4).
     pub fn reset_box(&mut self) {
         self.station.boxb.reset(&mut self.station.world);
+        self.frames_at_rest = 0;
     }
 
     /// Start over: robot at its rest pose, box at its start, time 0 — a freshly built
@@ -235,7 +268,9 @@ impl World {
     /// # Errors
     /// [`Error::Physics`] if rapier refuses a joint (not expected: it accepted them once).
     pub fn reset(&mut self) -> Result<()> {
+        let rest_skip = self.rest_skip;
         *self = World::new(&self.scene, &self.model)?;
+        self.rest_skip = rest_skip;
         Ok(())
     }
 
@@ -302,6 +337,7 @@ impl World {
     pub fn set_joint_angles(&mut self, q: &JointAngles) -> Result<DofMask> {
         let (q, mask) = self.model.limits().clamp(q)?;
         self.station.reset_body(&q);
+        self.frames_at_rest = 0;
         Ok(mask)
     }
 
@@ -466,10 +502,56 @@ mod tests {
             still = if v < 1e-4 && a < 1e-3 { still + 1 } else { 0 };
         }
         assert!(still >= 60, "at rest only for the last {still} frames");
+        // At rest and held: frames pass, nothing is simulated, the state stays bit for bit.
+        assert!(w.is_resting());
         let (before, frame) = (w.state_bytes(), w.frame());
-        w.idle_frame();
+        for _ in 0..10 {
+            w.hold();
+            w.step();
+        }
         assert_eq!(w.state_bytes(), before);
-        assert_eq!(w.frame(), frame + 1);
+        assert_eq!(w.frame(), frame + 10);
+        // A command to the same pose still holds.
+        let q = w.commanded();
+        w.command(&q).unwrap();
+        w.step();
+        assert_eq!(w.state_bytes(), before);
+        // One that moves wakes the world (in open space: at the table a hanging hand that
+        // swings forward meets its near edge).
+        let mut free = open_space();
+        for _ in 0..120 {
+            free.hold();
+            free.step();
+        }
+        assert!(free.is_resting());
+        let q = free.commanded();
+        let mut moved = q;
+        moved[1] -= 0.03;
+        free.command(&moved).unwrap();
+        assert!(!free.is_resting());
+        for _ in 0..60 {
+            free.step();
+        }
+        assert!(
+            (free.joint_angles()[1] - moved[1]).abs() < 0.01,
+            "{:?} -> {:?}",
+            q,
+            free.joint_angles()
+        );
+        // Off: every frame is simulated, and the creep shows.
+        let mut awake = World::new(&scene, &model).unwrap();
+        awake.set_rest_skip(false);
+        for _ in 0..120 {
+            awake.step();
+        }
+        assert!(!awake.is_resting());
+        let before = awake.state_bytes();
+        awake.step();
+        assert_ne!(
+            awake.state_bytes(),
+            before,
+            "a simulated frame changes the bits"
+        );
     }
 
     /// The lab with the table and box moved out of the arms' way.
