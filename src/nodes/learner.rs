@@ -308,16 +308,16 @@ impl Node<'_> {
     /// is an input of its own). Then the commands are exactly those the lockstep would send,
     /// only earlier.
     fn command_ahead(&mut self, ports: &Ports, t0: u64, teacher: u64, bound: u64) -> Result<()> {
+        if self.learner.mode() == Mode::Mimic || self.reset_requested || self.reset_sent_ns > bound
+        {
+            return Ok(());
+        }
         let applied_tick = bound.saturating_sub(t0) / FRAME_PERIOD_NS;
         let first_key = self
             .queue
             .iter()
             .find(|(_, item)| matches!(item, Item::Key(_)))
             .map_or(u64::MAX, |(key, _)| key.0);
-        if self.learner.mode() == Mode::Mimic || self.reset_requested || self.reset_sent_ns > bound
-        {
-            return Ok(());
-        }
         let inert = self.learner.robot_inert_until();
         loop {
             let answers = t0 + (self.next_command - 1) * FRAME_PERIOD_NS;

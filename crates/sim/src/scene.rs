@@ -162,9 +162,9 @@ pub struct TeacherSpec {
     /// The teacher's hands.
     pub hand: ClawSpec,
     /// Substeps and solver iterations of the teacher's world, if they differ from the
-    /// robot's (`physics`; the frame rate and gravity must be the same). Its world matters
-    /// only for how the box moves: its claws pinch, its arms are gravity compensated and
-    /// stiff, so it needs less of the solver than the robot's squeeze does.
+    /// robot's (`physics`; the frame rate and gravity must be the same). The shipped lab
+    /// leaves it out: with fewer small steps than the robot's 2 × 4 one of the teacher's
+    /// sloppy two-handed lifts loses its box (`tests/lift.rs`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub physics: Option<PhysicsSpec>,
 }

@@ -194,7 +194,7 @@ impl World {
     /// Advance one frame (1/120 s, all substeps); a world at rest with its set-point held
     /// lets the frame pass without simulating it (see [`World`]).
     pub fn step(&mut self) {
-        if self.rest_skip && self.frames_at_rest >= REST_FRAMES && self.station.is_holding() {
+        if self.is_resting() {
             self.station.frame += 1;
             return;
         }
