@@ -388,7 +388,9 @@ fn build_stages() -> Result<Stages> {
             .with_context(|| format!("fitting model {k} on frames {}..", k * window))?;
         fitted.push(h);
     }
-    let recognizer = OnlineRecognizer::new((0..MODELS).map(|i| (i as u32, &fitted[i % FITTED])))?;
+    let recognizer = OnlineRecognizer::new(
+        (0..MODELS).map(|i| (vocabulary::ActionId(i as u32), &fitted[i % FITTED])),
+    )?;
     let urdf = asset("assets/hoap2.urdf");
     let model =
         RobotModel::from_urdf_file(&urdf).with_context(|| format!("loading {}", urdf.display()))?;
@@ -471,7 +473,7 @@ fn frame_node(
             if let Ok(p) = &pose
                 && st.recognizer.push(&p.q).is_ok()
             {
-                action = st.recognizer.best().map_or(NONE_ID, |(id, _)| id);
+                action = st.recognizer.best().map_or(NONE_ID, |(id, _)| id.0);
             }
             let t2 = clock.now_ns();
             let mut flags = 0;

@@ -78,7 +78,7 @@ struct Report {
     frames: usize,
     actions: usize,
     labels: BTreeMap<String, u32>,
-    sequences_per_action: BTreeMap<u32, usize>,
+    sequences_per_action: BTreeMap<vocabulary::ActionId, usize>,
     steps: Vec<Step>,
     config: GestureDbConfig,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -168,7 +168,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<()> {
         steps.push(Step {
             seq: *id,
             frames: seq.len(),
-            action: a.action,
+            action: a.action.0,
             created: a.created,
             best_per_frame_ll: a.best.map(|b| b.1),
             own_per_frame_ll: own,

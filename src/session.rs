@@ -427,10 +427,10 @@ fn summarise(
     script: &[ActionKind],
     wall_s: f64,
 ) -> Summary {
-    let mut demonstrated: BTreeMap<u32, BTreeMap<String, usize>> = BTreeMap::new();
+    let mut demonstrated: BTreeMap<vocabulary::ActionId, BTreeMap<String, usize>> = BTreeMap::new();
     for (seg, kind) in report.segments.iter().zip(script) {
         *demonstrated
-            .entry(seg.action)
+            .entry(vocabulary::ActionId(seg.action))
             .or_default()
             .entry(kind.name().to_string())
             .or_default() += 1;
@@ -440,7 +440,7 @@ fn summarise(
         .actions
         .iter()
         .map(|a| ActionLine {
-            action: a.action,
+            action: a.action.0,
             sequences: a.sequences,
             demonstrated: demonstrated.remove(&a.action).unwrap_or_default(),
             n_human: a.n_human,

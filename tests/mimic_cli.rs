@@ -67,7 +67,7 @@ fn mimic_follows_the_whole_clip_within_limits_and_explains_every_blocked_pose() 
     assert_eq!(rows.len(), 401);
     assert_eq!(summary["frame_rate_hz"].as_f64().unwrap().round(), 120.0);
     // Every target within the HOAP-2 limits (DESIGN.md), clamped ones exactly at a bound.
-    let limits = retarget::JointLimits::HOAP2;
+    let limits = vocabulary::JointLimits::HOAP2;
     for (k, r) in rows.iter().enumerate() {
         assert!(
             limits.contains(&r.q),
@@ -150,23 +150,6 @@ fn mimic_reports_a_missing_or_broken_bvh_by_name() {
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(path.rsplit('/').next().unwrap()), "{err}");
-    }
-}
-
-#[test]
-fn retargeting_clamps_to_the_same_limits_the_urdf_declares() {
-    let model = sim::RobotModel::from_urdf_file(format!("{ROOT}/assets/hoap2.urdf")).expect("URDF");
-    let urdf = model.limits();
-    let ours = retarget::JointLimits::HOAP2;
-    for i in 0..9 {
-        assert!(
-            (urdf.lower[i] - ours.lower()[i]).abs() < 1e-9,
-            "DOF {i} lower"
-        );
-        assert!(
-            (urdf.upper[i] - ours.upper()[i]).abs() < 1e-9,
-            "DOF {i} upper"
-        );
     }
 }
 

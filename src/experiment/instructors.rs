@@ -4,6 +4,7 @@
 //! Viterbi paths of the four under that action's HMM are drawn.
 
 use std::collections::BTreeMap;
+use vocabulary::ActionId;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -104,7 +105,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
         .map(|(a, _)| *a)
         .context("no demonstration was learned")?;
     let db = o.model.actions();
-    let main = db.action(main_action)?;
+    let main = db.action(ActionId(main_action))?;
     let frame_dt = pipeline::FRAME_PERIOD_NS as f64 * 1e-9;
     // Demonstration i is the k-th sequence assigned to its action (assignment order).
     let mut next: BTreeMap<u32, usize> = BTreeMap::new();
@@ -113,7 +114,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
     for (s, &action) in shown(seed).iter().zip(&labels) {
         let k = next.entry(action).or_default();
         let seq = db
-            .action(action)?
+            .action(ActionId(action))?
             .sequences
             .get(*k)
             .with_context(|| format!("action {action} keeps no sequence #{k}"))?;

@@ -3,6 +3,7 @@
 //! and each action's human forward model P_h is marginalised onto X-Y (Eq. 4).
 
 use std::collections::BTreeMap;
+use vocabulary::ActionId;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -147,7 +148,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<PushResult> {
             action,
             demonstrated: kinds.iter().map(|(k, n)| (k.name().into(), *n)).collect(),
             matched,
-            samples: forward.samples(condition, action).0,
+            samples: forward.samples(condition, ActionId(action)).0,
             mean_end_cm,
             forward_xy: cells,
         });

@@ -16,7 +16,7 @@ use imitation::bayes_selector::{self, ForwardSource};
 use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
 use pipeline::messages::{
     COMMAND_GUARD_BLOCKED, CommandMode, ForwardModel, MAX_ACTIONS, NONE_ID, RECOGNITION_NOVEL,
-    Selection, UpdateKind,
+    UpdateKind,
 };
 use pipeline::{
     Event, EventKind, FRAME_PERIOD_NS, Header, MocapFrame, NodeContext, Publisher, RetargetedPose,
@@ -25,9 +25,7 @@ use pipeline::{
 use serde::{Deserialize, Serialize};
 use sim::{ActionPlayer, CollisionGuard, PlaybackConfig};
 
-use super::{
-    COMMAND_RESET_WORLD, Calibration, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT, mark_ready,
-};
+use super::{COMMAND_RESET_WORLD, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT, mark_ready};
 
 /// Attempts made so far in this process (for the progress bar of a threaded run).
 pub(crate) static ATTEMPTS: AtomicU64 = AtomicU64::new(0);
@@ -151,7 +149,7 @@ struct Node<'a> {
     run: &'a RunConfig,
     learner: Learner,
     guard: CollisionGuard,
-    calibration: Calibration,
+    calibration: vocabulary::Calibration,
     frame_dt: f64,
     rest: [f64; 9],
     queue: BTreeMap<Key, Item>,
@@ -175,7 +173,11 @@ struct Node<'a> {
     stamp_recognition: Stamper,
     stamp_decision: Stamper,
     stamp_update: Stamper,
-    decision: Option<(u32, bayes_selector::ActionScore, Vec<ScoreRow>)>,
+    decision: Option<(
+        vocabulary::ActionId,
+        bayes_selector::ActionScore,
+        Vec<ScoreRow>,
+    )>,
     last_segment: Option<imitation::SegmentClosed>,
     attempts: u32,
     stopped: Option<String>,
@@ -202,15 +204,12 @@ pub(crate) fn forward_name(f: Option<ForwardSource>) -> &'static str {
 fn wire_decision(header: Header, d: &bayes_selector::Decision) -> pipeline::Decision {
     let mut m = pipeline::Decision {
         header,
-        action_id: d.action,
-        selection: match d.mode {
-            bayes_selector::Mode::Map => Selection::Map.code(),
-            _ => Selection::Sampled.code(),
-        },
+        action_id: d.action.0,
+        selection: d.mode.selection().code(),
         ..pipeline::Decision::ZERO
     };
     for (i, s) in d.scores.iter().take(MAX_ACTIONS).enumerate() {
-        m.candidate_ids[i] = s.action;
+        m.candidate_ids[i] = s.action.0;
         m.forward_model[i] = wire_forward(s.forward_source).code();
         m.human_count[i] = u32::try_from(s.n_human).unwrap_or(u32::MAX);
         m.robot_count[i] = u32::try_from(s.n_robot).unwrap_or(u32::MAX);
@@ -244,7 +243,7 @@ fn wire_recognition(
         .enumerate()
     {
         let per_frame = ll / r.frames.max(1) as f64;
-        m.action_ids[i] = *id;
+        m.action_ids[i] = id.0;
         m.log_posterior[i] = p.ln();
         m.log_likelihood_per_frame[i] = per_frame;
         m.count = i as u32 + 1;
@@ -384,7 +383,7 @@ impl Node<'_> {
                 }
                 Output::SegmentClosed(c) => {
                     self.report.segments.push(SegmentRow {
-                        action: c.action,
+                        action: c.action.0,
                         created: c.created,
                         n_frames: c.n_frames,
                         best_log_likelihood_per_frame: c.best.map(|b| b.1),
@@ -403,7 +402,7 @@ impl Node<'_> {
                         .scores
                         .iter()
                         .map(|s| ScoreRow {
-                            action: s.action,
+                            action: s.action.0,
                             log_prior: s.log_prior,
                             log_forward: s.log_forward,
                             forward_model: forward_name(s.forward_source).into(),
@@ -414,7 +413,7 @@ impl Node<'_> {
                         .collect();
                     self.decision = d.score(d.action).map(|s| (d.action, *s, all));
                 }
-                Output::PlayRequest { action, plan } => self.play(t, action, &plan)?,
+                Output::PlayRequest { action, plan } => self.play(t, action.0, &plan)?,
                 Output::AttemptResult(r) => {
                     let blocked = self.last_blocked;
                     let (score, scores) = self
@@ -424,7 +423,7 @@ impl Node<'_> {
                         .map_or((None, Vec::new()), |(_, s, all)| (Some(s), all));
                     self.report.iterations.push(IterationRow {
                         iteration: r.iteration,
-                        action: r.action,
+                        action: r.action.0,
                         forward_model: forward_name(r.forward_model_used).into(),
                         n_human: score.as_ref().map_or(0, |s| s.n_human),
                         n_robot: score.as_ref().map_or(0, |s| s.n_robot),
@@ -499,15 +498,15 @@ impl Node<'_> {
         match *u {
             U::NewAction { action } => {
                 m.kind = UpdateKind::NewAction.code();
-                m.action_id = action;
+                m.action_id = action.0;
             }
             U::Retrained { action, .. } => {
                 m.kind = UpdateKind::Retrained.code();
-                m.action_id = action;
+                m.action_id = action.0;
             }
             U::HumanForward { action, n_human } => {
                 m.kind = UpdateKind::HumanForward.code();
-                m.action_id = action;
+                m.action_id = action.0;
                 m.human_count = u32::try_from(n_human).unwrap_or(u32::MAX);
                 if let Some(c) = seg {
                     m.start_state = c.s_start.unwrap_or([f64::NAN; 9]);
@@ -517,7 +516,7 @@ impl Node<'_> {
             }
             U::RobotForward { action, n_robot } => {
                 m.kind = UpdateKind::RobotForward.code();
-                m.action_id = action;
+                m.action_id = action.0;
                 m.robot_count = u32::try_from(n_robot).unwrap_or(u32::MAX);
             }
             // Prior and state-sequence updates belong to the watched demonstration.
@@ -639,7 +638,7 @@ impl Node<'_> {
                 .objects()
                 .iter()
                 .find(|o| o.is_valid() && o.object_id == 0)
-                .map(|o| self.calibration.teacher_state(o));
+                .map(|o| self.calibration.teacher_state(&o.pose));
             self.queue.insert(
                 (t, RANK_TEACHER_FRAME, key.0, key.1),
                 Item::Teacher(TeacherFrame {
@@ -683,7 +682,7 @@ impl Node<'_> {
                     object: e
                         .object
                         .is_valid()
-                        .then(|| calibration.teacher_state(&e.object)),
+                        .then(|| calibration.teacher_state(&e.object.pose)),
                 }),
                 Some(EventKind::ModeSwitch) => {
                     use pipeline::messages::Mode as W;
@@ -744,7 +743,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         run,
         learner,
         guard: CollisionGuard::new(&model),
-        calibration: Calibration::new(&scene),
+        calibration: super::calibration(&scene)?,
         frame_dt: scene.frame_dt(),
         rest: scene.robot.rest_pose,
         queue: BTreeMap::new(),

@@ -31,7 +31,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use pipeline::{NodeContext, NodeRegistry, ObjectPose};
 use serde::{Deserialize, Serialize};
-use sim::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use sim::nalgebra::{Isometry3, Vector3};
+use vocabulary::{Calibration, Origin};
 
 /// Source id of the teacher (simulated teacher, BVH file, replay, or an external bridge).
 pub(crate) const SOURCE_TEACHER: u32 = 1;
@@ -209,12 +210,17 @@ pub(crate) fn signal_ready(name: &str) -> Result<()> {
     })
 }
 
-/// The teacher's origin O_h: its base frame scaled by its size (§II-C, §IV-B).
-pub(crate) fn teacher_origin(scene: &sim::Scene) -> sim::Origin {
-    sim::Origin {
-        pose: scene.teacher.station.base.isometry(),
-        scale: scene.teacher.scale,
-    }
+/// The O_h ↔ O_r calibration of a scene: the teacher's origin (its base frame scaled by its
+/// size, §II-C, §IV-B), the robot's (scale 1), and where each side's box starts.
+pub(crate) fn calibration(scene: &sim::Scene) -> Result<Calibration> {
+    let teacher = Origin::uniform(scene.teacher.station.base.isometry(), scene.teacher.scale)?;
+    let robot = Origin::uniform(scene.robot.base.isometry(), 1.0)?;
+    Ok(Calibration::new(
+        teacher,
+        &box_start(&scene.teacher.station, &scene.box_spec),
+        &robot,
+        &box_start(&scene.robot, &scene.box_spec),
+    ))
 }
 
 /// Where a station's box starts, in O_v (on the table top, as `sim` places it).
@@ -229,68 +235,6 @@ fn box_start(station: &sim::StationSpec, box_spec: &sim::BoxSpec) -> Isometry3<f
             ),
             Vector3::new(0.0, 0.0, b.yaw),
         )
-}
-
-/// The linear O_h ↔ O_r correspondence of the learner's states (§II-C: "all observations
-/// are translated, rotated, and scaled to match the current coordinate origin").
-///
-/// The learner needs "the same numbers are the same state" on both sides (imitation's
-/// `State`). Scaling by the teacher's size makes the arms' reach agree, but the box is the
-/// same physical box on two tables (DESIGN.md "One box, two bodies"): resting on the
-/// teacher's table its centre sits 3.5× lower in O_h units than on the robot's. So positions
-/// are taken relative to where the box starts on each side's table — the calibration a lab
-/// does once by placing the box — angles as they are, and σ as the box's own size relative
-/// to the scene's box (`Origin::observe` divides it by the origin's scale; it is multiplied
-/// back: both sides handle the same box).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Calibration {
-    teacher: sim::Origin,
-    teacher_start: [f64; 3],
-    robot_start: [f64; 3],
-}
-
-impl Calibration {
-    pub(crate) fn new(scene: &sim::Scene) -> Self {
-        let teacher = teacher_origin(scene);
-        let robot = sim::Origin {
-            pose: scene.robot.base.isometry(),
-            scale: 1.0,
-        };
-        let one = Vector3::repeat(1.0);
-        let t = teacher.observe(&box_start(&scene.teacher.station, &scene.box_spec), &one);
-        let r = robot.observe(&box_start(&scene.robot, &scene.box_spec), &one);
-        Self {
-            teacher,
-            teacher_start: [t[0], t[1], t[2]],
-            robot_start: [r[0], r[1], r[2]],
-        }
-    }
-
-    /// The teacher's box (seen in O_v) as a learner state.
-    pub(crate) fn teacher_state(&self, o: &ObjectPose) -> imitation::State {
-        let p = &o.pose;
-        let iso = Isometry3::from_parts(
-            Translation3::new(p[0], p[1], p[2]),
-            UnitQuaternion::from_euler_angles(p[3], p[4], p[5]),
-        );
-        let mut s = self.teacher.observe(&iso, &Vector3::new(p[6], p[7], p[8]));
-        for v in &mut s[6..9] {
-            *v *= self.teacher.scale;
-        }
-        for (v, z) in s.iter_mut().zip(self.teacher_start) {
-            *v -= z;
-        }
-        s
-    }
-
-    /// The robot's box (seen in O_r, scale 1) as a learner state.
-    pub(crate) fn robot_state(&self, pose: &[f64; 9]) -> imitation::State {
-        let mut s = *pose;
-        for (v, z) in s.iter_mut().zip(self.robot_start) {
-            *v -= z;
-        }
-        s
-    }
 }
 
 /// A pose of O_v as a pipeline object `[X, Y, Z, θx, θy, θz, σx, σy, σz]` (σ = 1: the scene's

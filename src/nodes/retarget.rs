@@ -10,7 +10,8 @@ use pipeline::messages::{
     MOCAP_CHANNELS_VALID, MocapKind, POSE_CLAMPED, POSE_CLAMPED_DOF_SHIFT, POSE_HELD,
 };
 use pipeline::{MocapFrame, NodeContext, RetargetedPose, Wire};
-use retarget::{JointLimits, LinearMap, MappingConfig, Retargeter, TeacherFrame};
+use retarget::{LinearMap, MappingConfig, Retargeter, TeacherFrame};
+use vocabulary::JointLimits;
 
 use super::{RunConfig, SourceSpec, mark_ready};
 

@@ -56,14 +56,15 @@ fn selector(actions: u32) -> (BayesSelector, Goal) {
         for _ in 0..25 {
             let success = rng.random_bool(0.3 + 0.6 * skill);
             let end = end_state(&mut rng, success);
-            sel.observe_demonstration(a, &START, &end, LIFT)
+            sel.observe_demonstration(vocabulary::ActionId(a), &START, &end, LIFT)
                 .expect("valid states");
         }
         if a % 3 == 0 {
             for _ in 0..30 {
                 let success = rng.random_bool(0.5 * skill);
                 let end = end_state(&mut rng, success);
-                sel.observe_robot(a, &START, &end).expect("valid states");
+                sel.observe_robot(vocabulary::ActionId(a), &START, &end)
+                    .expect("valid states");
             }
         }
     }

@@ -68,7 +68,7 @@ impl ForwardModel {
     /// # Errors
     /// Grid errors for `from` or `to` (dimensions, NaN, range).
     pub fn observe_human(&mut self, action: ActionId, from: &[f64], to: &[f64]) -> Result<()> {
-        self.human.observe(action, from, to)?;
+        self.human.observe(action.0, from, to)?;
         Ok(())
     }
 
@@ -78,21 +78,24 @@ impl ForwardModel {
     /// # Errors
     /// Grid errors for `from` or `to`.
     pub fn observe_robot(&mut self, action: ActionId, from: &[f64], to: &[f64]) -> Result<()> {
-        self.robot.observe(action, from, to)?;
+        self.robot.observe(action.0, from, to)?;
         Ok(())
     }
 
     /// (n_h, n_r) for `action` in condition cell `s`.
     #[must_use]
     pub fn samples(&self, s: CellKey, action: ActionId) -> (u64, u64) {
-        (self.human.samples(s, action), self.robot.samples(s, action))
+        (
+            self.human.samples(s, action.0),
+            self.robot.samples(s, action.0),
+        )
     }
 
     /// §III-B: "the system uses P_h if the number of samples collected for
     /// P_h(·|a_t, s_t) ≥ P_r(·|a_t, s_t), and P_r otherwise". `None` when neither has a sample.
     #[must_use]
     pub fn choose(&self, s: CellKey, action: ActionId) -> Option<(ForwardSource, &Conditional)> {
-        pick(self.human.get(s, action), self.robot.get(s, action))
+        pick(self.human.get(s, action.0), self.robot.get(s, action.0))
     }
 }
 
@@ -155,23 +158,23 @@ mod tests {
     fn human_model_is_used_while_it_has_at_least_as_many_samples() {
         let mut m = model();
         let s = m.condition_grid().cell(&[0.0]).unwrap();
-        assert!(m.choose(s, 1).is_none());
-        m.observe_robot(1, &[0.0], &[0.0]).unwrap();
+        assert!(m.choose(s, ActionId(1)).is_none());
+        m.observe_robot(ActionId(1), &[0.0], &[0.0]).unwrap();
         // n_h = 0 < n_r = 1.
-        assert_eq!(m.choose(s, 1).unwrap().0, ForwardSource::Robot);
-        m.observe_human(1, &[0.0], &[0.3]).unwrap();
+        assert_eq!(m.choose(s, ActionId(1)).unwrap().0, ForwardSource::Robot);
+        m.observe_human(ActionId(1), &[0.0], &[0.3]).unwrap();
         // n_h = 1 ≥ n_r = 1: ties go to P_h.
-        assert_eq!(m.choose(s, 1).unwrap().0, ForwardSource::Human);
-        m.observe_robot(1, &[0.0], &[0.0]).unwrap();
-        assert_eq!(m.samples(s, 1), (1, 2));
-        assert_eq!(m.choose(s, 1).unwrap().0, ForwardSource::Robot);
+        assert_eq!(m.choose(s, ActionId(1)).unwrap().0, ForwardSource::Human);
+        m.observe_robot(ActionId(1), &[0.0], &[0.0]).unwrap();
+        assert_eq!(m.samples(s, ActionId(1)), (1, 2));
+        assert_eq!(m.choose(s, ActionId(1)).unwrap().0, ForwardSource::Robot);
     }
 
     #[test]
     fn bad_states_are_refused() {
         let mut m = model();
-        assert!(m.observe_human(1, &[f64::NAN], &[0.0]).is_err());
-        assert!(m.observe_robot(1, &[0.0, 1.0], &[0.0]).is_err());
+        assert!(m.observe_human(ActionId(1), &[f64::NAN], &[0.0]).is_err());
+        assert!(m.observe_robot(ActionId(1), &[0.0, 1.0], &[0.0]).is_err());
         assert!(m.human().is_empty() && m.robot().is_empty());
     }
 }

@@ -68,5 +68,4 @@ pub use prior::{ActionCounts, PriorModel, PriorSource};
 pub use selector::{ActionScore, BayesSelector, Decision, Mode};
 pub use state_sequence::{Collapse, StateSequenceModel, Target};
 
-/// An action: the id of its HMM in the gesture database.
-pub type ActionId = u32;
+pub(crate) use vocabulary::ActionId;

@@ -243,13 +243,16 @@ mod tests {
         let mut p = prior();
         let g = GoalKey::Id(0);
         for _ in 0..3 {
-            p.observe(10, &[0.5], g).unwrap();
+            p.observe(ActionId(10), &[0.5], g).unwrap();
         }
-        let s = p.observe(20, &[0.5], g).unwrap();
+        let s = p.observe(ActionId(20), &[0.5], g).unwrap();
         let (src, c) = p.context(s, g, true);
         assert_eq!(src, PriorSource::StateGoal);
         // (3 + 1) / (4 + 1·3) over three known actions.
-        assert_relative_eq!(smoothed(c, c.map_or(0, |c| c.count(10)), 1.0, 3), 4.0 / 7.0);
+        assert_relative_eq!(
+            smoothed(c, c.map_or(0, |c| c.count(ActionId(10))), 1.0, 3),
+            4.0 / 7.0
+        );
         assert_relative_eq!(smoothed(c, 0, 1.0, 3), 1.0 / 7.0);
         assert_eq!(smoothed(c, 0, 0.0, 3), 0.0);
     }
@@ -258,7 +261,7 @@ mod tests {
     fn backoff_to_any_state_then_uniform() {
         let mut p = prior();
         let g = GoalKey::Id(0);
-        p.observe(10, &[0.5], g).unwrap();
+        p.observe(ActionId(10), &[0.5], g).unwrap();
         let elsewhere = p.grid().cell(&[7.0]).unwrap();
         assert_eq!(p.context(elsewhere, g, true).0, PriorSource::AnyState);
         assert_eq!(p.context(elsewhere, g, false).0, PriorSource::Uniform);
@@ -272,14 +275,17 @@ mod tests {
     #[test]
     fn serde_rebuilds_the_backoff_level() {
         let mut p = prior();
-        p.observe(10, &[0.5], GoalKey::Id(0)).unwrap();
-        p.observe(11, &[1.5], GoalKey::Id(0)).unwrap();
+        p.observe(ActionId(10), &[0.5], GoalKey::Id(0)).unwrap();
+        p.observe(ActionId(11), &[1.5], GoalKey::Id(0)).unwrap();
         let s = p.grid().cell(&[3.0]).unwrap();
-        p.observe(11, &[3.0], GoalKey::Cell(s)).unwrap();
+        p.observe(ActionId(11), &[3.0], GoalKey::Cell(s)).unwrap();
         let json = serde_json::to_string(&p).unwrap();
         let back: PriorModel = serde_json::from_str(&json).unwrap();
         assert_eq!(back, p);
         assert_eq!(serde_json::to_string(&back).unwrap(), json);
-        assert_eq!(p.actions().collect::<Vec<_>>(), vec![10, 11]);
+        assert_eq!(
+            p.actions().collect::<Vec<_>>(),
+            vec![ActionId(10), ActionId(11)]
+        );
     }
 }

@@ -28,6 +28,17 @@ pub enum Mode {
     },
 }
 
+impl Mode {
+    /// Which kind of selection this was (without the uniform of a draw).
+    #[must_use]
+    pub const fn selection(self) -> vocabulary::Selection {
+        match self {
+            Mode::Map => vocabulary::Selection::Map,
+            Mode::Sampled { .. } => vocabulary::Selection::Sample,
+        }
+    }
+}
+
 /// One action's terms in a decision (the bars of Fig. 4b).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ActionScore {
@@ -151,8 +162,8 @@ impl BayesSelector {
             });
         }
         let mut actions: BTreeSet<ActionId> = actions.into_iter().collect();
-        actions.extend(forward.human().iter().map(|e| e.1));
-        actions.extend(forward.robot().iter().map(|e| e.1));
+        actions.extend(forward.human().iter().map(|e| ActionId(e.1)));
+        actions.extend(forward.robot().iter().map(|e| ActionId(e.1)));
         actions.extend(prior.actions());
         Ok(Self {
             config,
@@ -498,10 +509,10 @@ impl BayesSelector {
 #[inline]
 fn entry_for<'a, I>(it: &mut Peekable<I>, a: ActionId) -> Option<&'a Conditional>
 where
-    I: Iterator<Item = (ActionId, &'a Conditional)>,
+    I: Iterator<Item = (u32, &'a Conditional)>,
 {
-    while it.next_if(|(b, _)| *b < a).is_some() {}
-    it.next_if(|(b, _)| *b == a).map(|(_, e)| e)
+    while it.next_if(|(b, _)| *b < a.0).is_some() {}
+    it.next_if(|(b, _)| *b == a.0).map(|(_, e)| e)
 }
 
 /// ln p raised to `floor` (also for p = 0), and whether it was raised.
@@ -569,10 +580,12 @@ mod tests {
         let (mut sel, goal) = setup(SelectorConfig::default());
         assert_eq!(sel.select(&TABLE, &goal), Err(Error::NoActions));
         assert_eq!(
-            sel.observe_robot(3, &TABLE, &LIFTED),
-            Err(Error::UnknownAction { action: 3 })
+            sel.observe_robot(ActionId(3), &TABLE, &LIFTED),
+            Err(Error::UnknownAction {
+                action: ActionId(3)
+            })
         );
-        sel.observe_human(3, &TABLE, &LIFTED).unwrap();
+        sel.observe_human(ActionId(3), &TABLE, &LIFTED).unwrap();
         assert!(matches!(
             sel.select(&[f64::NAN], &goal),
             Err(Error::Histogram(sparse_histogram::Error::NotFinite {
@@ -587,7 +600,7 @@ mod tests {
             ))
         ));
         assert!(matches!(
-            sel.observe_human(3, &TABLE, &[f64::INFINITY]),
+            sel.observe_human(ActionId(3), &TABLE, &[f64::INFINITY]),
             Err(Error::Histogram(_))
         ));
         let other = Discretizer::builder()
@@ -616,24 +629,24 @@ mod tests {
             .build()
             .unwrap();
         let (mut sel, goal) = setup(skip);
-        sel.add_action(1);
+        sel.add_action(ActionId(1));
         assert_eq!(
             sel.select(&TABLE, &goal),
             Err(Error::NoEligibleAction { skipped: 1 })
         );
-        sel.observe_human(2, &TABLE, &LIFTED).unwrap();
+        sel.observe_human(ActionId(2), &TABLE, &LIFTED).unwrap();
         let d = sel.select(&TABLE, &goal).unwrap();
-        assert_eq!(d.skipped, vec![1]);
-        assert_eq!(d.action, 2);
+        assert_eq!(d.skipped, vec![ActionId(1)]);
+        assert_eq!(d.action, ActionId(2));
 
         let fixed = SelectorConfig::builder()
             .unseen(UnseenPolicy::LogProb(-5.0))
             .build()
             .unwrap();
         let (mut sel, goal) = setup(fixed);
-        sel.add_action(1);
+        sel.add_action(ActionId(1));
         let d = sel.select(&TABLE, &goal).unwrap();
-        let s = d.score(1).unwrap();
+        let s = d.score(ActionId(1)).unwrap();
         assert_eq!(s.log_forward, -5.0);
         assert_eq!(s.forward_source, None);
         // No prior data: uniform over one action.
@@ -641,8 +654,12 @@ mod tests {
         assert_eq!(s.log_prior, 0.0);
 
         let (mut sel, goal) = setup(SelectorConfig::default());
-        sel.add_action(1);
-        let s = *sel.select(&TABLE, &goal).unwrap().score(1).unwrap();
+        sel.add_action(ActionId(1));
+        let s = *sel
+            .select(&TABLE, &goal)
+            .unwrap()
+            .score(ActionId(1))
+            .unwrap();
         assert_relative_eq!(s.log_forward, 0.5f64.ln());
     }
 
@@ -656,52 +673,56 @@ mod tests {
             .build()
             .unwrap();
         let (mut sel, goal) = setup(cfg);
-        sel.observe_demonstration(1, &TABLE, &TABLE, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(1), &TABLE, &TABLE, GoalKey::Id(0))
             .unwrap();
-        sel.observe_human(2, &TABLE, &LIFTED).unwrap();
+        sel.observe_human(ActionId(2), &TABLE, &LIFTED).unwrap();
         let d = sel.select(&TABLE, &goal).unwrap();
-        let s1 = d.score(1).unwrap();
+        let s1 = d.score(ActionId(1)).unwrap();
         assert_eq!(s1.log_forward, -20.0);
         assert!(s1.floored);
         // Action 2 was never chosen in the prior context: n_a = 0, β = 0.
-        let s2 = d.score(2).unwrap();
+        let s2 = d.score(ActionId(2)).unwrap();
         assert_eq!(s2.log_prior, -20.0);
         assert!(d.scores.iter().all(|s| s.score.is_finite()));
-        assert_eq!(d.action, 1, "both at -20; the lower id wins the tie");
+        assert_eq!(
+            d.action,
+            ActionId(1),
+            "both at -20; the lower id wins the tie"
+        );
     }
 
     #[test]
     fn posterior_sums_to_one_and_sampling_follows_it() {
         let (mut sel, goal) = setup(SelectorConfig::default());
-        sel.observe_demonstration(1, &TABLE, &LIFTED, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(1), &TABLE, &LIFTED, GoalKey::Id(0))
             .unwrap();
-        sel.observe_demonstration(2, &TABLE, &TABLE, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(2), &TABLE, &TABLE, GoalKey::Id(0))
             .unwrap();
         let d = sel.select(&TABLE, &goal).unwrap();
         let total: f64 = d.scores.iter().map(|s| s.posterior).sum();
         assert_relative_eq!(total, 1.0, epsilon = 1e-12);
-        let p1 = d.score(1).unwrap().posterior;
+        let p1 = d.score(ActionId(1)).unwrap().posterior;
         assert_eq!(
             sel.sample_with_uniform(&TABLE, &goal, 0.0).unwrap().action,
-            1
+            ActionId(1)
         );
         assert_eq!(
             sel.sample_with_uniform(&TABLE, &goal, p1 * 0.999)
                 .unwrap()
                 .action,
-            1
+            ActionId(1)
         );
         assert_eq!(
             sel.sample_with_uniform(&TABLE, &goal, p1 * 1.001 + 1e-9)
                 .unwrap()
                 .action,
-            2
+            ActionId(2)
         );
         assert_eq!(
             sel.sample_with_uniform(&TABLE, &goal, 0.999_999)
                 .unwrap()
                 .map_action,
-            1
+            ActionId(1)
         );
     }
 
@@ -709,14 +730,22 @@ mod tests {
     fn tolerance_kernel_counts_near_misses() {
         let (mut sel, goal) = setup(SelectorConfig::default());
         // Ends at Z = 0.25: one bin below the goal.
-        sel.observe_human(1, &TABLE, &[0.25]).unwrap();
-        let plain = *sel.select(&TABLE, &goal).unwrap().score(1).unwrap();
+        sel.observe_human(ActionId(1), &TABLE, &[0.25]).unwrap();
+        let plain = *sel
+            .select(&TABLE, &goal)
+            .unwrap()
+            .score(ActionId(1))
+            .unwrap();
         assert_eq!(plain.target_mass, 0.0);
         let tol = goal
             .clone()
             .with_tolerance(Kernel::uniform_box(&[1]).unwrap())
             .unwrap();
-        let blurred = *sel.select(&TABLE, &tol).unwrap().score(1).unwrap();
+        let blurred = *sel
+            .select(&TABLE, &tol)
+            .unwrap()
+            .score(ActionId(1))
+            .unwrap();
         assert_relative_eq!(blurred.target_mass, 1.0 / 3.0, epsilon = 1e-12);
         assert!(blurred.log_forward > plain.log_forward);
     }
@@ -726,14 +755,14 @@ mod tests {
         let (mut sel, goal) = setup(SelectorConfig::default());
         let mid = [0.15];
         // Two-step task: action 1 pushes the box to the table edge, action 2 lifts it from there.
-        sel.observe_demonstration(1, &TABLE, &mid, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(1), &TABLE, &mid, GoalKey::Id(0))
             .unwrap();
-        sel.observe_demonstration(2, &mid, &LIFTED, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(2), &mid, &LIFTED, GoalKey::Id(0))
             .unwrap();
         let d = sel.select(&TABLE, &goal).unwrap();
         assert!(matches!(d.target, Target::Subgoal { steps: 2, .. }));
-        assert_eq!(d.action, 1);
-        assert_eq!(d.score(1).unwrap().target_mass, 1.0);
+        assert_eq!(d.action, ActionId(1));
+        assert_eq!(d.score(ActionId(1)).unwrap().target_mass, 1.0);
         let d2 = sel.select(&mid, &goal).unwrap();
         assert_eq!(
             d2.target,
@@ -741,18 +770,18 @@ mod tests {
                 reason: Collapse::NextStepReachesGoal
             }
         );
-        assert_eq!(d2.action, 2);
+        assert_eq!(d2.action, ActionId(2));
     }
 
     #[test]
     fn serde_round_trip_is_byte_identical() {
         let (mut sel, goal) = setup(SelectorConfig::default());
-        sel.observe_demonstration(1, &TABLE, &LIFTED, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(1), &TABLE, &LIFTED, GoalKey::Id(0))
             .unwrap();
-        sel.observe_demonstration(2, &TABLE, &TABLE, GoalKey::Id(0))
+        sel.observe_demonstration(ActionId(2), &TABLE, &TABLE, GoalKey::Id(0))
             .unwrap();
-        sel.observe_robot(2, &TABLE, &LIFTED).unwrap();
-        sel.add_action(9);
+        sel.observe_robot(ActionId(2), &TABLE, &LIFTED).unwrap();
+        sel.add_action(ActionId(9));
         let json = serde_json::to_string(&sel).unwrap();
         let back: BayesSelector = serde_json::from_str(&json).unwrap();
         assert_eq!(back, sel);

@@ -15,9 +15,10 @@ use bayes_selector::{
     ActionScore, BayesSelector, Collapse, Decision, ForwardSource, Goal, GoalKey, PriorSource,
     SelectorConfig, Target,
 };
+use vocabulary::ActionId;
 
-const A: u32 = 1; // one-hand lift
-const B: u32 = 2; // two-hand lift
+const A: ActionId = ActionId(1); // one-hand lift
+const B: ActionId = ActionId(2); // two-hand lift
 const LIFT: GoalKey = GoalKey::Id(0);
 
 /// Box on the table, in the robot frame O_r: [X, Y, Z, θx, θy, θz, σx, σy, σz].
@@ -68,7 +69,7 @@ fn watched() -> BayesSelector {
 }
 
 fn score(d: &Decision, a: u32) -> ActionScore {
-    *d.score(a).expect("eligible action")
+    *d.score(ActionId(a)).expect("eligible action")
 }
 
 /// Iterations where the robot's two-hand lift slips.
@@ -109,7 +110,7 @@ fn fig4_selection_switches_from_one_hand_to_two_hand_lift() {
     // Which forward model each action used, iteration by iteration.
     for (i, d) in decisions.iter().enumerate() {
         let it = i as u32 + 1;
-        let (a, b) = (score(d, A), score(d, B));
+        let (a, b) = (score(d, A.0), score(d, B.0));
         assert_eq!(a.n_human, 13);
         assert_eq!(a.n_robot, u64::from(it.min(15) - 1));
         let a_model = if it <= 14 {
@@ -141,7 +142,7 @@ fn fig4b_breakdown_at_iterations_1_14_15_18_and_40() {
 
     // Iteration 1: P_h for both. Prior (n_a + 1)/(15 + 2); forward (m + ½)/(n + 1).
     let d = at(&sel);
-    let (a, b) = (score(&d, A), score(&d, B));
+    let (a, b) = (score(&d, A.0), score(&d, B.0));
     assert_eq!(
         (a.prior_source, a.prior_count, a.prior_total),
         (PriorSource::StateGoal, 13, 15)
@@ -171,14 +172,14 @@ fn fig4b_breakdown_at_iterations_1_14_15_18_and_40() {
             .expect("valid states");
     }
     let d = at(&sel);
-    assert_eq!(score(&d, A).forward_source, Some(ForwardSource::Human));
+    assert_eq!(score(&d, A.0).forward_source, Some(ForwardSource::Human));
     assert_eq!(d.action, A);
 
     // The 14th failure tips it: P_r(A) = (0 + ½)/(14 + 1) (iteration 15).
     sel.observe_robot(A, &start, &on_table(0.0))
         .expect("valid states");
     let d = at(&sel);
-    let a = score(&d, A);
+    let a = score(&d, A.0);
     assert_eq!(
         (a.forward_source, a.n_robot, a.target_mass),
         (Some(ForwardSource::Robot), 14, 0.0)
@@ -196,7 +197,7 @@ fn fig4b_breakdown_at_iterations_1_14_15_18_and_40() {
         sel.observe_robot(B, &start, &held(0.0))
             .expect("valid states");
     }
-    let b = score(&at(&sel), B);
+    let b = score(&at(&sel), B.0);
     assert_eq!(
         (b.forward_source, b.n_robot),
         (Some(ForwardSource::Robot), 3)
@@ -213,7 +214,7 @@ fn fig4b_breakdown_at_iterations_1_14_15_18_and_40() {
         sel.observe_robot(B, &start, &end).expect("valid states");
     }
     let d = at(&sel);
-    let (a, b) = (score(&d, A), score(&d, B));
+    let (a, b) = (score(&d, A.0), score(&d, B.0));
     assert_eq!((b.n_robot, b.target_mass, b.total_weight), (25, 23.0, 25.0));
     assert_relative_eq!(b.log_forward, (23.5f64 / 26.0).ln(), epsilon = 1e-12);
     assert_relative_eq!(
@@ -234,7 +235,7 @@ fn actions_appear_while_watching_and_start_with_p_h() {
     let mut sel = watched();
     let g = goal(sel.outcome_grid());
     // A new HMM (a two-hand variant) appears mid-run, with one human demonstration.
-    sel.observe_demonstration(7, &on_table(0.0), &held(0.0), LIFT)
+    sel.observe_demonstration(ActionId(7), &on_table(0.0), &held(0.0), LIFT)
         .expect("valid states");
     let d = sel.select(&on_table(0.0), &g).expect("a decision");
     let v = score(&d, 7);
@@ -244,5 +245,5 @@ fn actions_appear_while_watching_and_start_with_p_h() {
     );
     // Three known actions now: prior (1 + 1)/(16 + 3).
     assert_relative_eq!(v.log_prior, (2.0f64 / 19.0).ln(), epsilon = 1e-12);
-    assert_eq!(sel.actions().collect::<Vec<_>>(), vec![A, B, 7]);
+    assert_eq!(sel.actions().collect::<Vec<_>>(), vec![A, B, ActionId(7)]);
 }

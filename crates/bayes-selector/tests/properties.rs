@@ -8,6 +8,7 @@ use bayes_selector::{
     BayesSelector, ForwardSource, Goal, GoalKey, Mode, SelectorConfig, UnseenPolicy,
 };
 use proptest::prelude::*;
+use vocabulary::ActionId;
 
 /// One thing that can happen to the databases.
 #[derive(Clone, Debug)]
@@ -68,16 +69,16 @@ fn replay(config: SelectorConfig, events: &[Event]) -> BayesSelector {
     for e in events {
         match *e {
             Event::Demo { action, from, to } => sel
-                .observe_demonstration(action, &[from, 0.1], &[from, to], GoalKey::Id(0))
+                .observe_demonstration(ActionId(action), &[from, 0.1], &[from, to], GoalKey::Id(0))
                 .expect("valid states"),
             Event::Robot { action, from, to } => {
                 // The robot only runs actions it knows; others are refused with a typed error.
-                let known = sel.actions().any(|a| a == action);
-                let r = sel.observe_robot(action, &[from, 0.1], &[from, to]);
+                let known = sel.actions().any(|a| a == ActionId(action));
+                let r = sel.observe_robot(ActionId(action), &[from, 0.1], &[from, to]);
                 assert_eq!(r.is_ok(), known);
             }
             Event::NewAction(a) => {
-                sel.add_action(a);
+                sel.add_action(ActionId(a));
             }
         }
     }
@@ -172,7 +173,7 @@ proptest! {
         let g = goal(&sel);
         let Ok(before) = sel.select(&[0.3, 0.1], &g) else { return Ok(()); };
         for (a, to) in extra {
-            let _ = sel.observe_robot(a, &[0.3, 0.1], &[0.3, to]);
+            let _ = sel.observe_robot(ActionId(a), &[0.3, 0.1], &[0.3, to]);
         }
         let after = sel.select(&[0.3, 0.1], &g).expect("still actions");
         for (x, y) in before.scores.iter().zip(&after.scores) {

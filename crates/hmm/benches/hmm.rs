@@ -123,7 +123,8 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("online_frame");
     for n in [8usize, 32, 256] {
         let mut rec =
-            OnlineRecognizer::new((0..n).map(|i| (i as u32, &models[i % 3]))).expect("recogniser");
+            OnlineRecognizer::new((0..n).map(|i| (vocabulary::ActionId(i as u32), &models[i % 3])))
+                .expect("recogniser");
         let mut k = 0usize;
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| {

@@ -67,7 +67,7 @@ pub enum HmmError {
     },
     /// An action id that the database does not hold.
     #[error("unknown action {0}")]
-    UnknownAction(u32),
+    UnknownAction(vocabulary::ActionId),
     /// Every model gave a log-likelihood of −∞ (the sequence is impossible under all of them).
     #[error("sequence is impossible under every model")]
     Impossible,

@@ -5,8 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::inference::Workspace;
 use crate::{FitReport, Hmm, HmmConfig, HmmError, OnlineRecognizer, ReplayPlan, Result, Sequence};
 
-/// Identifier of an action (one HMM) in the database. Ids are never reused.
-pub type ActionId = u32;
+use vocabulary::ActionId;
 
 /// How a sequence is scored against each model before comparing with ε.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -249,7 +248,7 @@ impl GestureDatabase {
         Ok(GestureDatabase {
             config,
             actions: Vec::new(),
-            next_id: 0,
+            next_id: ActionId(0),
         })
     }
 
@@ -331,7 +330,7 @@ impl GestureDatabase {
             None => {
                 let (hmm, fit) = Hmm::fit(self.config.hmm, &[&seq])?;
                 let id = self.next_id;
-                self.next_id += 1;
+                self.next_id.0 += 1;
                 self.actions.push(Action {
                     id,
                     hmm,

@@ -72,8 +72,8 @@ pub use config::{CovarianceFloor, HmmConfig, HmmConfigBuilder, Topology};
 pub use error::{HmmError, Result};
 pub use gaussian::{CovarianceType, Gaussian};
 pub use gesture_db::{
-    Action, ActionId, Assignment, GestureDatabase, GestureDbConfig, GestureDbConfigBuilder,
-    Retrain, ScoreCriterion,
+    Action, Assignment, GestureDatabase, GestureDbConfig, GestureDbConfigBuilder, Retrain,
+    ScoreCriterion,
 };
 pub use inference::{ViterbiPath, Workspace};
 pub use model::Hmm;

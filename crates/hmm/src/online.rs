@@ -10,10 +10,10 @@
 //! model, so the pass never needs to know where a model ends.
 
 use crate::emission::{StateLanes, frame_emissions};
-use crate::gesture_db::ActionId;
 use crate::sequence::validate_frame;
 use crate::simd::{exp_flushed, ln_normal};
 use crate::{Hmm, HmmError, Result};
+use vocabulary::ActionId;
 
 /// Entries in front of the flat state array, so that state 0 can read "states −1 and −2"
 /// (ln α = −∞, transition weight −∞).
@@ -351,7 +351,7 @@ mod tests {
         let cfg = HmmConfig::builder().n_states(5).build().unwrap();
         let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 60), &wave(0.05, 70)]).unwrap();
         let (b, _) = Hmm::fit(cfg, &[&wave(1.5, 60)]).unwrap();
-        let mut rec = OnlineRecognizer::new([(7, &a), (9, &b)]).unwrap();
+        let mut rec = OnlineRecognizer::new([(ActionId(7), &a), (ActionId(9), &b)]).unwrap();
         let probe = wave(0.02, 50);
         for t in 0..probe.len() {
             rec.push(probe.frame(t)).unwrap();
@@ -367,15 +367,15 @@ mod tests {
             let s: f64 = rec.posterior().iter().sum();
             assert!((s - 1.0).abs() < 1e-12);
         }
-        assert_eq!(rec.best().map(|b| b.0), Some(7));
-        assert_eq!(rec.ids(), &[7, 9]);
+        assert_eq!(rec.best().map(|b| b.0), Some(ActionId(7)));
+        assert_eq!(rec.ids(), &[ActionId(7), ActionId(9)]);
     }
 
     #[test]
     fn a_motion_no_model_explains_stays_finite() {
         let cfg = HmmConfig::builder().n_states(5).build().unwrap();
         let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 60)]).unwrap();
-        let mut rec = OnlineRecognizer::new([(0, &a)]).unwrap();
+        let mut rec = OnlineRecognizer::new([(ActionId(0), &a)]).unwrap();
         for t in 0..200 {
             let far = [50.0 + t as f64, -80.0];
             rec.push(&far).unwrap();
@@ -398,7 +398,7 @@ mod tests {
     fn bad_frames_are_rejected_without_changing_state() {
         let cfg = HmmConfig::builder().n_states(3).build().unwrap();
         let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 30)]).unwrap();
-        let mut rec = OnlineRecognizer::new([(0, &a)]).unwrap();
+        let mut rec = OnlineRecognizer::new([(ActionId(0), &a)]).unwrap();
         rec.push(&[0.0, 1.0]).unwrap();
         let before = rec.log_likelihoods().to_vec();
         assert!(matches!(
@@ -419,12 +419,12 @@ mod tests {
     fn prior_weights_shift_the_posterior() {
         let cfg = HmmConfig::builder().n_states(3).build().unwrap();
         let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 30)]).unwrap();
-        let rec = OnlineRecognizer::new([(0, &a), (1, &a)]).unwrap();
+        let rec = OnlineRecognizer::new([(ActionId(0), &a), (ActionId(1), &a)]).unwrap();
         let mut rec = rec.with_prior(&[3.0, 1.0]).unwrap();
         rec.push(&[0.0, 1.0]).unwrap();
         assert!((rec.posterior()[0] - 0.75).abs() < 1e-12);
         assert!(
-            OnlineRecognizer::new([(0, &a)])
+            OnlineRecognizer::new([(ActionId(0), &a)])
                 .unwrap()
                 .with_prior(&[0.0])
                 .is_err()
@@ -479,9 +479,13 @@ mod tests {
             let (h, _) = Hmm::fit(cfg, &[&train[0], &train[1]]).unwrap();
             models.push(h);
         }
-        let mut rec =
-            OnlineRecognizer::new(models.iter().enumerate().map(|(k, h)| (k as u32 + 1, h)))
-                .unwrap();
+        let mut rec = OnlineRecognizer::new(
+            models
+                .iter()
+                .enumerate()
+                .map(|(k, h)| (ActionId(k as u32 + 1), h)),
+        )
+        .unwrap();
         assert_eq!(rec.len(), 5);
         for far in [false, true] {
             rec.reset();
@@ -502,7 +506,12 @@ mod tests {
                 assert!((s - 1.0).abs() < 1e-12);
             }
             if !far {
-                assert_eq!(rec.best().map(|b| b.0), Some(3), "{:?}", rec.posterior());
+                assert_eq!(
+                    rec.best().map(|b| b.0),
+                    Some(ActionId(3)),
+                    "{:?}",
+                    rec.posterior()
+                );
             }
         }
     }
@@ -537,9 +546,13 @@ mod tests {
                 }
                 bits.extend(h.transmat().iter().map(|v| v.to_bits()));
             }
-            let mut rec =
-                OnlineRecognizer::new(models.iter().enumerate().map(|(k, h)| (k as u32, h)))
-                    .unwrap();
+            let mut rec = OnlineRecognizer::new(
+                models
+                    .iter()
+                    .enumerate()
+                    .map(|(k, h)| (ActionId(k as u32), h)),
+            )
+            .unwrap();
             for far in [false, true] {
                 rec.reset();
                 let probe = reach(1.05, 60, far);
@@ -572,7 +585,7 @@ mod tests {
         let (a, _) = Hmm::fit(cfg, &[&wave(0.0, 30)]).unwrap();
         let (b, _) = Hmm::fit(cfg, &[&reach(0.0, 30, false)]).unwrap();
         assert!(matches!(
-            OnlineRecognizer::new([(0, &a), (1, &b)]),
+            OnlineRecognizer::new([(ActionId(0), &a), (ActionId(1), &b)]),
             Err(HmmError::DimensionMismatch {
                 expected: 2,
                 got: 9

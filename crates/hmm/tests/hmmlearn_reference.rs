@@ -8,6 +8,7 @@ use hmm::{
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
+use vocabulary::ActionId;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/data/hmm");
 
@@ -265,10 +266,10 @@ fn ascending() -> Vec<(i64, Sequence)> {
 
 /// The best one-to-one matching of found actions to true labels is the identity up to
 /// renaming iff every found action holds one label only and every label one action.
-fn assert_exact_recovery(assign: &BTreeMap<i64, u32>) {
+fn assert_exact_recovery(assign: &BTreeMap<i64, ActionId>) {
     let labels = &data().labels;
-    let mut map: BTreeMap<u32, i64> = BTreeMap::new();
-    let mut inv: BTreeMap<i64, u32> = BTreeMap::new();
+    let mut map: BTreeMap<ActionId, i64> = BTreeMap::new();
+    let mut inv: BTreeMap<i64, ActionId> = BTreeMap::new();
     for (seq, a) in assign {
         let l = labels[seq];
         assert_eq!(*map.entry(*a).or_insert(l), l, "action {a} mixes labels");
@@ -302,7 +303,7 @@ fn cluster_reproduces_the_hmmlearn_run_step_by_step() {
         let a = db.observe(s).unwrap();
         assert_eq!(a.created, step["decision"] == "new", "seq {id}");
         assert_eq!(
-            a.action as u64,
+            u64::from(a.action.0),
             step["cluster"].as_u64().unwrap(),
             "seq {id}"
         );

@@ -5,6 +5,7 @@ use hmm::{
     Sequence, Topology,
 };
 use proptest::prelude::*;
+use vocabulary::ActionId;
 
 fn sequence(
     dim: usize,
@@ -140,7 +141,7 @@ proptest! {
             let s: f64 = row.iter().sum();
             prop_assert!((s - 1.0).abs() < 1e-9, "γ row sums to {}", s);
         }
-        let mut rec = hmm::OnlineRecognizer::new([(0, &h), (1, &h)]).unwrap();
+        let mut rec = hmm::OnlineRecognizer::new([(ActionId(0), &h), (ActionId(1), &h)]).unwrap();
         for f in probe.frames() {
             rec.push(f).unwrap();
             let s: f64 = rec.posterior().iter().sum();
@@ -217,7 +218,10 @@ fn bad_input_gives_typed_errors() {
         db.observe(short),
         Err(HmmError::SequenceTooShort { .. })
     ));
-    assert!(matches!(db.action(42), Err(HmmError::UnknownAction(42))));
+    assert!(matches!(
+        db.action(ActionId(42)),
+        Err(HmmError::UnknownAction(ActionId(42)))
+    ));
     assert!(
         GestureDbConfig::builder()
             .epsilon(f64::NAN)

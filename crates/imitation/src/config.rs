@@ -6,20 +6,10 @@ use bayes_selector::sparse_histogram::{Discretizer, DiscretizerBuilder};
 use hmm::{GestureDatabase, GestureDbConfig};
 use serde::{Deserialize, Serialize};
 
-use crate::OBJECT_DIM;
 use crate::error::{Error, Result};
 use crate::segmenter::SegmenterConfig;
-
-/// How the action to execute is picked from the posterior (§III-A, §V-B).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-pub enum Selection {
-    /// The MAP action of Eq. 3 (what the paper does).
-    #[default]
-    Map,
-    /// A draw from the posterior ("probability matching", §V-B) with the model's seeded
-    /// generator, whose state is saved with the model so a replay draws the same actions.
-    Sample,
-}
+use vocabulary::OBSERVATION_LEN;
+use vocabulary::Selection;
 
 /// When the robot makes its next attempt after one finished.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -38,11 +28,11 @@ pub enum Rearm {
 /// The default is the paper's lift goal (§IV-B): Z within ±5 cm of the captured height,
 /// X and Y within a looser ±10 cm, any orientation and scale.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GoalTolerance(pub [Option<f64>; OBJECT_DIM]);
+pub struct GoalTolerance(pub [Option<f64>; OBSERVATION_LEN]);
 
 impl Default for GoalTolerance {
     fn default() -> Self {
-        let mut t = [None; OBJECT_DIM];
+        let mut t = [None; OBSERVATION_LEN];
         t[0] = Some(0.10);
         t[1] = Some(0.10);
         t[2] = Some(0.05);
@@ -54,10 +44,10 @@ impl GoalTolerance {
     /// Every dimension free (add constraints with [`GoalTolerance::with`]).
     #[must_use]
     pub fn any() -> Self {
-        Self([None; OBJECT_DIM])
+        Self([None; OBSERVATION_LEN])
     }
 
-    /// The same with dimension `dim` (0..9, in [`OBJECT_DIM`] order; others are ignored)
+    /// The same with dimension `dim` (0..9, in [`OBSERVATION_LEN`] order; others are ignored)
     /// constrained to ± `half_width`. Ranges are checked by [`ConfigBuilder::build`].
     #[must_use]
     pub fn with(mut self, dim: usize, half_width: f64) -> Self {
@@ -68,7 +58,7 @@ impl GoalTolerance {
     }
 
     /// The bounds `[c − t, c + t]` around `centre`.
-    pub(crate) fn bounds(&self, centre: &[f64; OBJECT_DIM]) -> Vec<Option<(f64, f64)>> {
+    pub(crate) fn bounds(&self, centre: &[f64; OBSERVATION_LEN]) -> Vec<Option<(f64, f64)>> {
         self.0
             .iter()
             .zip(centre)
@@ -334,11 +324,11 @@ impl ConfigBuilder {
             ("condition_grid", &self.condition_grid),
             ("outcome_grid", &self.outcome_grid),
         ] {
-            if g.dims() != OBJECT_DIM {
+            if g.dims() != OBSERVATION_LEN {
                 return bad(
                     field,
                     format!(
-                        "has {} dimensions; the object observation has {OBJECT_DIM} (§II-C)",
+                        "has {} dimensions; the object observation has {OBSERVATION_LEN} (§II-C)",
                         g.dims()
                     ),
                 );
@@ -351,13 +341,13 @@ impl ConfigBuilder {
                 format!("{} must be finite and > 0", self.replay_rate_hz),
             );
         }
-        if self.segmenter.dim() != retarget::NUM_DOF {
+        if self.segmenter.dim() != vocabulary::NUM_DOF {
             return bad(
                 "segmenter",
                 format!(
                     "dim {} must be the robot's {} DOF",
                     self.segmenter.dim(),
-                    retarget::NUM_DOF
+                    vocabulary::NUM_DOF
                 ),
             );
         }
@@ -414,7 +404,7 @@ mod tests {
     #[test]
     fn defaults_build_and_equal_default() {
         assert_eq!(Config::builder().build().unwrap(), Config::default());
-        assert_eq!(Config::default().condition_grid().dims(), OBJECT_DIM);
+        assert_eq!(Config::default().condition_grid().dims(), OBSERVATION_LEN);
     }
 
     #[test]

@@ -3,8 +3,9 @@
 //! blocks: every input carries its time, so a recorded session replays bit for bit.
 
 use bayes_selector::{Decision, ForwardSource, Target};
-use hmm::{ActionId, OnlineRecognizer, ReplayPlan};
+use hmm::{OnlineRecognizer, ReplayPlan};
 use serde::{Deserialize, Serialize};
+use vocabulary::ActionId;
 
 use crate::config::{Config, Rearm};
 use crate::error::{Error, Result, check_finite};
@@ -32,7 +33,7 @@ pub struct TeacherFrame {
     /// Capture time at the source.
     pub capture_ns: u64,
     /// S_t = {θ_1 … θ_9} on the robot's DOF (§II-A), radians.
-    pub joints: [f64; retarget::NUM_DOF],
+    pub joints: [f64; vocabulary::NUM_DOF],
     /// The object in O_h, normalised (§II-C), if it was seen in this frame.
     pub object: Option<State>,
 }
@@ -451,7 +452,11 @@ impl Learner {
                 });
                 // The segment may begin a few frames back (the detector's margin).
                 self.recognizer.reset();
-                for frame in self.segmenter.open_frames().chunks_exact(retarget::NUM_DOF) {
+                for frame in self
+                    .segmenter
+                    .open_frames()
+                    .chunks_exact(vocabulary::NUM_DOF)
+                {
                     self.recognizer.push(frame)?;
                 }
                 self.report_recognition(f.capture_ns, out);

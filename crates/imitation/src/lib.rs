@@ -83,7 +83,7 @@ mod segmenter;
 pub use bayes_selector;
 pub use hmm;
 
-pub use config::{Config, ConfigBuilder, GoalTolerance, Rearm, Selection};
+pub use config::{Config, ConfigBuilder, GoalTolerance, Rearm};
 pub use error::{Error, Result};
 pub use learner::{
     AbandonReason, AttemptResult, Blocked, Event, Input, Learner, Mode, Output, Recognition,
@@ -100,8 +100,4 @@ pub use segmenter::{
     SegmenterConfigBuilder, Trigger,
 };
 
-/// Action ids: those of the gesture database's HMMs.
-pub use hmm::ActionId;
-
-/// Components of an object observation [X, Y, Z, θx, θy, θz, σx, σy, σz] (§II-C).
-pub const OBJECT_DIM: usize = 9;
+pub(crate) use vocabulary::ActionId;

@@ -6,17 +6,19 @@ use std::collections::BTreeSet;
 
 use bayes_selector::sparse_histogram::CellKey;
 use bayes_selector::{BayesSelector, Decision, ForwardSource, Goal, GoalKey, Target};
-use hmm::{ActionId, Assignment, GestureDatabase, ReplayPlan, Sequence};
+use hmm::{Assignment, GestureDatabase, ReplayPlan, Sequence};
 use serde::{Deserialize, Serialize};
+use vocabulary::ActionId;
 
-use crate::OBJECT_DIM;
-use crate::config::{Config, Selection};
+use crate::config::Config;
 use crate::error::{Error, Result, check_finite};
 use crate::rng::SplitMix64;
+use vocabulary::OBSERVATION_LEN;
+use vocabulary::Selection;
 
 /// An object state [X, Y, Z, θx, θy, θz, σx, σy, σz] (§II-C): O_h while watching, O_r while
 /// imitating, both normalised so that the same numbers are the same state.
-pub type State = [f64; OBJECT_DIM];
+pub type State = [f64; OBSERVATION_LEN];
 
 /// One watched demonstration's effect on the world: the object's state at the start and at
 /// the end of the segment (§II-A: "the effects that motion had on objects in the world").
@@ -341,10 +343,10 @@ impl Model {
     /// Bad states ([`Model::check_state`]) are refused before anything changes; gesture
     /// database errors (too short, wrong dimension, training failure) leave it unchanged.
     pub fn watch(&mut self, seq: Sequence, world: Option<&WorldChange>) -> Result<Watched> {
-        if seq.dim() != retarget::NUM_DOF {
+        if seq.dim() != vocabulary::NUM_DOF {
             return Err(Error::DimensionMismatch {
                 input: "demonstration",
-                expected: retarget::NUM_DOF,
+                expected: vocabulary::NUM_DOF,
                 got: seq.dim(),
             });
         }
@@ -578,13 +580,13 @@ impl Model {
                 let n_human = fwd
                     .human()
                     .iter()
-                    .filter(|e| e.1 == a.id)
+                    .filter(|e| e.1 == a.id.0)
                     .map(|e| e.2.samples())
                     .sum();
                 let n_robot = fwd
                     .robot()
                     .iter()
-                    .filter(|e| e.1 == a.id)
+                    .filter(|e| e.1 == a.id.0)
                     .map(|e| e.2.samples())
                     .sum();
                 let mut mine = self.attempts.iter().filter(|r| r.attempt.action == a.id);

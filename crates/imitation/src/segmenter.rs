@@ -182,7 +182,7 @@ impl Default for SegmenterConfigBuilder {
     fn default() -> Self {
         Self {
             mode: SegmentationMode::Manual,
-            dim: retarget::NUM_DOF,
+            dim: vocabulary::NUM_DOF,
             window: 12,
             threshold_on: 4e-4,
             threshold_off: 1e-4,

@@ -6,7 +6,8 @@ mod common;
 
 use common::{Gesture, Noise, Session, held, on_table};
 use imitation::bayes_selector::Mode as DecisionMode;
-use imitation::{Config, Event, Learner, Mode, Model, Selection};
+use imitation::{Config, Event, Learner, Mode, Model};
+use vocabulary::{ActionId, Selection};
 
 /// Watching: six lifts, goal capture.
 fn teach(s: &mut Session) {
@@ -33,7 +34,7 @@ fn teach(s: &mut Session) {
 }
 
 /// Imitating: `n` attempts; the one-hand lift (the first action) fails.
-fn imitate(s: &mut Session, n: usize) -> Vec<u32> {
+fn imitate(s: &mut Session, n: usize) -> Vec<ActionId> {
     let one = s.learner.model().demonstrations()[0].action;
     s.mode(Mode::Imitate);
     (0..n)
@@ -58,7 +59,7 @@ fn config(selection: Selection, seed: u64) -> Config {
         .unwrap()
 }
 
-fn straight_through(c: &Config) -> (Vec<u8>, Vec<u32>) {
+fn straight_through(c: &Config) -> (Vec<u8>, Vec<ActionId>) {
     let mut s = Session::new(c.clone());
     teach(&mut s);
     // Two imitation blocks, as in the reloaded run (whose second block starts with the mode

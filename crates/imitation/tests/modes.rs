@@ -8,6 +8,7 @@ mod common;
 use common::{FRAME_NS, Gesture, Noise, REST, Session, attempt_result, gesture, held, on_table};
 use imitation::bayes_selector::sparse_histogram::ConditionalTable;
 use imitation::{Config, Event, Mode, Model, Output, SegmentationMode, SegmenterConfig};
+use vocabulary::ActionId;
 
 /// The four databases as bytes: Action (gesture DB) and Forward/Prior/State sequence (selector).
 fn databases(m: &Model) -> (Vec<u8>, Vec<u8>) {
@@ -18,7 +19,7 @@ fn databases(m: &Model) -> (Vec<u8>, Vec<u8>) {
 }
 
 /// Demonstrations without their times: (episode, action, s_start, s_end).
-fn demos(m: &Model) -> Vec<(u32, u32, [f64; 9], [f64; 9])> {
+fn demos(m: &Model) -> Vec<(u32, ActionId, [f64; 9], [f64; 9])> {
     m.demonstrations()
         .iter()
         .map(|d| (d.episode, d.action, d.change.s_start, d.change.s_end))
@@ -26,7 +27,7 @@ fn demos(m: &Model) -> Vec<(u32, u32, [f64; 9], [f64; 9])> {
 }
 
 /// The robot's outcome: one hand fails (DESIGN.md "One box, two bodies"), two hands lift.
-fn outcome(one_hand: u32) -> impl Fn(u32) -> [f64; 9] {
+fn outcome(one_hand: ActionId) -> impl Fn(ActionId) -> [f64; 9] {
     move |a| {
         if a == one_hand {
             on_table(0.01)
@@ -36,7 +37,7 @@ fn outcome(one_hand: u32) -> impl Fn(u32) -> [f64; 9] {
     }
 }
 
-fn demo(s: &mut Session, kind: Gesture, i: usize, noise: &mut Noise) -> u32 {
+fn demo(s: &mut Session, kind: Gesture, i: usize, noise: &mut Noise) -> ActionId {
     s.rest(12, on_table(0.0), noise);
     s.demonstrate(kind, 50 + i, on_table(0.0), held(0.0), noise)
         .action
@@ -112,7 +113,7 @@ fn mimicry_and_idle_between_demonstrations_change_no_database() {
     }
     assert_eq!(databases(a.learner.model()), databases(b.learner.model()));
     assert_eq!(demos(a.learner.model()), demos(b.learner.model()));
-    let results = |m: &Model| -> Vec<(u32, bool)> {
+    let results = |m: &Model| -> Vec<(ActionId, bool)> {
         m.attempts()
             .iter()
             .map(|r| (r.attempt.action, r.success))
@@ -248,7 +249,7 @@ fn teaching_during_imitation_loses_nothing() {
             ConditionalTable::new(cfg.condition_grid().clone(), cfg.outcome_grid().clone());
         for r in m.attempts() {
             rebuilt
-                .observe(r.attempt.action, &r.attempt.s_start, &r.s_end)
+                .observe(r.attempt.action.0, &r.attempt.s_start, &r.s_end)
                 .unwrap();
         }
         assert_eq!(&rebuilt, m.selector().forward().robot());

@@ -8,12 +8,13 @@ mod common;
 use common::{Gesture, Noise, Session, attempt_result, held, on_table};
 use imitation::bayes_selector::{ForwardSource, PriorSource};
 use imitation::{Event, GoalTolerance, Mode, ModelUpdate, Output};
+use vocabulary::ActionId;
 
 const ONE_HAND_DEMOS: usize = 13;
 const TWO_HAND_DEMOS: usize = 3;
 
 /// Watch 13 one-hand and 3 two-hand lifts (mixed order), then capture the goal.
-fn watched() -> (Session, u32, u32) {
+fn watched() -> (Session, ActionId, ActionId) {
     let mut s = Session::new(common::config_builder().build().expect("valid config"));
     let mut noise = Noise::new(7);
     s.mode(Mode::Watch);
@@ -71,7 +72,7 @@ fn robot_forward_model_takes_over_and_the_robot_switches_to_two_hands() {
     s.mode(Mode::Imitate);
     let start = on_table(0.0);
     let mut chosen = Vec::new();
-    let mut n_robot = std::collections::BTreeMap::<u32, u64>::new();
+    let mut n_robot = std::collections::BTreeMap::<ActionId, u64>::new();
     for it in 1..=40u32 {
         let (d, out) = s.attempt(start, |a| {
             if a == one {

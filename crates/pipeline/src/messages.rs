@@ -24,7 +24,7 @@ pub const MAX_LINKS: usize = 16;
 /// Maximum number of actions in a recognition posterior or a decision.
 pub const MAX_ACTIONS: usize = 64;
 /// Number of values in an object observation, `[X, Y, Z, θx, θy, θz, σx, σy, σz]` (§II-C).
-pub const OBJECT_DIM: usize = 9;
+pub const OBJECT_DIM: usize = vocabulary::OBSERVATION_LEN;
 
 /// "No action" / "no index" marker in `u32` id fields.
 pub const NONE_ID: u32 = u32::MAX;
@@ -567,35 +567,6 @@ impl ForwardModel {
     }
 }
 
-/// How a [`Decision`] picked its action.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
-pub enum Selection {
-    /// argmax of the posterior.
-    Map,
-    /// Sampled from the posterior.
-    Sampled,
-}
-
-impl Selection {
-    /// Wire code.
-    pub const fn code(self) -> u32 {
-        match self {
-            Selection::Map => 0,
-            Selection::Sampled => 1,
-        }
-    }
-
-    /// Selection for a wire code, `None` if unknown.
-    pub const fn from_code(code: u32) -> Option<Self> {
-        match code {
-            0 => Some(Selection::Map),
-            1 => Some(Selection::Sampled),
-            _ => None,
-        }
-    }
-}
-
 wire_struct! {
     /// An action choice in imitate mode (service `decisions`).
     type_name = "hoapimit.Decision";
@@ -606,7 +577,7 @@ wire_struct! {
         pub action_id: u32,
         /// Number of valid candidate entries.
         pub count: u32,
-        /// [`Selection`] code.
+        /// [`Selection`](vocabulary::Selection) code ([`vocabulary::Selection::code`]).
         pub selection: u32,
         /// Zero.
         pub reserved: u32,

@@ -67,7 +67,7 @@ fn retarget_frame(c: &mut Criterion) {
 
     let mut joint = Retargeter::joint_space(
         retarget::LinearMap::identity(),
-        retarget::JointLimits::HOAP2,
+        vocabulary::JointLimits::HOAP2,
     );
     let q = [0.1, 1.2, 0.2, -0.3, -0.8, 1.1, -0.2, 0.3, -0.7];
     c.bench_function("retarget_one_frame/joint_space", |b| {

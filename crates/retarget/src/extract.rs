@@ -43,8 +43,8 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::bvh::Skeleton;
-use crate::dof::{DofMask, Joints, NUM_DOF};
 use crate::error::{Error, Result};
+use vocabulary::{Dof, DofMask, Joints, NUM_DOF};
 
 /// Wrap an angle to `[−π, π]`.
 #[must_use]
@@ -469,8 +469,8 @@ impl Extractor {
             let (ang, blended) = decompose_shoulder(&h, prev3, &self.band);
             out[k..k + 3].copy_from_slice(&ang);
             if blended {
-                singular.insert(k);
-                singular.insert(k + 2);
+                singular.insert(Dof::ALL[k]);
+                singular.insert(Dof::ALL[k + 2]);
             }
             let elbow = angle_about_y(&(h.transpose() * hf));
             out[k + 3] = prev.map_or(elbow, |p| unwrap_near(elbow, p[k + 3]));

@@ -1,11 +1,11 @@
 //! Human → HOAP-2 retargeting (paper §II-A, §II-C): a BVH reader with skeleton forward
 //! kinematics, joint extraction onto the robot's 9 DOF, the paper's linear joint map with
-//! least-squares calibration, joint-limit clamping, and the O_v/O_h/O_r origins of object
-//! observations.
+//! least-squares calibration and joint-limit clamping (the DOF, limits and origins themselves
+//! are `vocabulary`'s).
 //!
 //! The pipeline of one frame, whatever the teacher ([`TeacherFrame`]): skeleton channels →
 //! [`extract`] (relative rotations torso/upper arm/forearm decomposed onto the robot axes,
-//! continuous across frames) → [`LinearMap`] → NaN check → [`JointLimits`] clamp →
+//! continuous across frames) → [`LinearMap`] → NaN check → [`JointLimits`](vocabulary::JointLimits) clamp →
 //! [`RetargetedPose`]. The simulated teacher, which already speaks robot DOF, enters at the
 //! linear map through [`TeacherFrame::Joints`].
 //!
@@ -13,7 +13,8 @@
 //! thin `from_path` conveniences.
 //!
 //! ```
-//! use retarget::{Bvh, MappingConfig, Retargeter, TeacherFrame, Dof};
+//! use retarget::{Bvh, MappingConfig, Retargeter, TeacherFrame};
+//! use vocabulary::Dof;
 //!
 //! // A CMU cgspeed clip (here: a T-pose frame of the shipped clip, arms drooping 8°).
 //! let bvh = Bvh::parse(include_bytes!("../../../assets/mocap/115_02.bvh"))?;
@@ -30,21 +31,17 @@
 #![warn(missing_docs)]
 
 pub mod bvh;
-pub mod dof;
 pub mod error;
 pub mod extract;
 pub mod linear_map;
 pub mod mapping;
-pub mod origin;
 pub mod retargeter;
 
 pub use nalgebra;
 
 pub use bvh::{Bvh, Channel, Joint, ParseLimits, Pose, Skeleton};
-pub use dof::{Dof, DofMask, JointLimits, Joints, NUM_DOF};
 pub use error::{Error, Result};
 pub use extract::{ArmJoints, Axes, Extractor, GimbalBand, WaistJoints};
 pub use linear_map::{CalibrationPair, LinearMap};
 pub use mapping::MappingConfig;
-pub use origin::{ObjectObservation, Origin, OriginId, Origins};
 pub use retargeter::{RetargetedPose, Retargeter, TeacherFrame, TrajectorySummary};

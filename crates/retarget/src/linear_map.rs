@@ -7,8 +7,8 @@
 
 use nalgebra::{DMatrix, SMatrix, SVector};
 
-use crate::dof::{Joints, NUM_DOF};
 use crate::error::{Error, Result};
+use vocabulary::{Joints, NUM_DOF};
 
 type Mat9 = SMatrix<f64, NUM_DOF, NUM_DOF>;
 type Vec9 = SVector<f64, NUM_DOF>;

@@ -27,10 +27,10 @@
 
 use std::path::Path;
 
-use crate::dof::JointLimits;
 use crate::error::{Error, Result};
 use crate::extract::{ArmJoints, Axes, GimbalBand, WaistJoints};
 use crate::linear_map::LinearMap;
+use vocabulary::JointLimits;
 
 /// The value of the `format` field.
 pub const FORMAT: &str = "hoapimit-retarget-mapping";

@@ -22,11 +22,11 @@
 //! ```
 
 use crate::bvh::{Bvh, Skeleton, check_frame};
-use crate::dof::{DofMask, JointLimits, Joints, NUM_DOF};
 use crate::error::{Error, Result};
 use crate::extract::{Extractor, unwrap_near};
 use crate::linear_map::LinearMap;
 use crate::mapping::MappingConfig;
+use vocabulary::{DofMask, JointLimits, Joints, NUM_DOF};
 
 /// One frame from a teacher: raw skeleton channels (BVH file or live mocap stream) or joint
 /// angles already in robot DOF order (the simulated teacher). Both go through the same
@@ -35,7 +35,7 @@ use crate::mapping::MappingConfig;
 pub enum TeacherFrame<'a> {
     /// One motion row of the bound skeleton, in file units (degrees, length units).
     Skeleton(&'a [f64]),
-    /// Joint angles in [`crate::Dof`] order, radians, robot conventions.
+    /// Joint angles in [`Dof`](vocabulary::Dof) order, radians, robot conventions.
     Joints(&'a Joints),
 }
 
@@ -141,11 +141,13 @@ impl Retargeter {
             }
         }
         let unclamped = self.map.apply(&human);
-        if let Some(dof) = unclamped.iter().position(|v| !v.is_finite()) {
-            return Err(Error::NonFiniteOutput { frame: index, dof });
-        }
-        let mut q = unclamped;
-        let clamped = self.limits.clamp(&mut q);
+        let (q, clamped) = self
+            .limits
+            .clamp(&unclamped)
+            .map_err(|e| Error::NonFiniteOutput {
+                frame: index,
+                dof: e.dof.index(),
+            })?;
         self.prev = Some(human);
         Ok(RetargetedPose {
             frame: index,
@@ -234,7 +236,7 @@ impl TrajectorySummary {
             s.clamped_frames += usize::from(!p.clamped.is_empty());
             s.near_singular_frames += usize::from(!p.near_singular.is_empty());
             for i in p.clamped.iter() {
-                s.clamped_per_dof[i] += 1;
+                s.clamped_per_dof[i.index()] += 1;
             }
         }
         for w in poses.windows(2) {
@@ -262,7 +264,10 @@ mod tests {
         assert_eq!(p.q[1], 1.0);
         assert_eq!(p.q[4], 0.01745);
         assert_eq!(p.unclamped[4], 0.5);
-        assert_eq!(p.clamped.iter().collect::<Vec<_>>(), vec![4]);
+        assert_eq!(
+            p.clamped.iter().collect::<Vec<_>>(),
+            vec![vocabulary::Dof::LeftElbow]
+        );
 
         let mut bad = q;
         bad[7] = f64::NAN;

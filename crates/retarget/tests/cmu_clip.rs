@@ -17,7 +17,8 @@ mod common;
 use approx::assert_relative_eq;
 use common::{channel, clip, clip_bytes, deg, mocap_dir, retargeter};
 use retarget::nalgebra::{Matrix3, Vector3};
-use retarget::{Axes, Dof, JointLimits, LinearMap, NUM_DOF, Pose, Retargeter, TeacherFrame};
+use retarget::{Axes, LinearMap, Pose, Retargeter, TeacherFrame};
+use vocabulary::{Dof, JointLimits, NUM_DOF};
 
 /// Expected counts of every clip shipped in `assets/mocap/` (from the CMU/cgspeed README).
 /// A clip added without an entry here fails `every_clip_in_assets_loads_with_its_counts`.
@@ -305,7 +306,7 @@ fn whole_clip_is_smooth_within_limits_and_deterministic() {
             let outside =
                 (p.unclamped[i] - p.unclamped[i].clamp(limits.lower()[i], limits.upper()[i])).abs();
             assert_eq!(
-                p.clamped.contains(i),
+                p.clamped.contains(Dof::ALL[i]),
                 outside > 0.0,
                 "frame {} DOF {i}",
                 p.frame

@@ -8,9 +8,10 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
 use sim::{
-    Action, ActionKind, ActionPlayer, CollisionGuard, Instructor, JointAngles, PlaybackConfig,
-    RobotModel, Scene, Teacher, World, bin_means,
+    Action, ActionKind, ActionPlayer, CollisionGuard, Instructor, PlaybackConfig, RobotModel,
+    Scene, Teacher, World, bin_means,
 };
+use vocabulary::Joints;
 
 const BUDGET_S: f64 = 1.0 / 120.0;
 
@@ -62,7 +63,7 @@ fn squeezing_world(scene: &Scene, model: &RobotModel) -> World {
     world
 }
 
-fn hug() -> JointAngles {
+fn hug() -> Joints {
     [0.0, 0.45, 0.04, 1.51, -0.48, 0.45, -0.04, -1.51, -0.48]
 }
 

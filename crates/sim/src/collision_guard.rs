@@ -24,9 +24,9 @@ use parry3d::math::{Pose, Vector};
 use parry3d::query::details::intersection_test_cuboid_cuboid;
 use parry3d::shape::Cuboid;
 
-use crate::dof::{JointAngles, ensure_finite};
 use crate::error::{Error, Result};
 use crate::model::{LinkId, N_LINKS, RobotModel};
+use vocabulary::{Joints, ensure_finite};
 
 /// Default safety margin added to every box, metres.
 pub const DEFAULT_MARGIN: f64 = 0.004;
@@ -133,7 +133,7 @@ impl CollisionGuard {
             link_pairs: Vec::new(),
             margin,
         };
-        let zero = guard.posed(&[0.0; crate::N_DOF]);
+        let zero = guard.posed(&[0.0; vocabulary::NUM_DOF]);
         let n = guard.boxes.len();
         for i in 0..n {
             for j in (i + 1)..n {
@@ -175,7 +175,7 @@ impl CollisionGuard {
     /// Every box posed in the base frame for pose `q` (not inflated): link, pose, half
     /// extents. For visualisation and cross-checks against the physics.
     #[must_use]
-    pub fn posed_boxes(&self, q: &JointAngles) -> Vec<(LinkId, Isometry3<f64>, Vector3<f64>)> {
+    pub fn posed_boxes(&self, q: &Joints) -> Vec<(LinkId, Isometry3<f64>, Vector3<f64>)> {
         let fk = self.model.forward_kinematics(q);
         self.boxes
             .iter()
@@ -189,7 +189,7 @@ impl CollisionGuard {
             .collect()
     }
 
-    fn posed(&self, q: &JointAngles) -> Vec<Posed> {
+    fn posed(&self, q: &Joints) -> Vec<Posed> {
         let fk = self.model.forward_kinematics(q);
         self.boxes
             .iter()
@@ -203,7 +203,7 @@ impl CollisionGuard {
     ///
     /// # Errors
     /// [`Error::NonFiniteTarget`] if an angle is NaN or infinite.
-    pub fn check_into(&self, q: &JointAngles, out: &mut Vec<(LinkId, LinkId)>) -> Result<()> {
+    pub fn check_into(&self, q: &Joints, out: &mut Vec<(LinkId, LinkId)>) -> Result<()> {
         out.clear();
         self.scan(q, |lp| {
             if !out.contains(&lp) {
@@ -217,7 +217,7 @@ impl CollisionGuard {
     ///
     /// # Errors
     /// [`Error::NonFiniteTarget`] if an angle is NaN or infinite.
-    pub fn check(&self, q: &JointAngles) -> Result<Vec<(LinkId, LinkId)>> {
+    pub fn check(&self, q: &Joints) -> Result<Vec<(LinkId, LinkId)>> {
         let mut out = Vec::new();
         self.check_into(q, &mut out)?;
         Ok(out)
@@ -227,7 +227,7 @@ impl CollisionGuard {
     ///
     /// # Errors
     /// [`Error::NonFiniteTarget`] if an angle is NaN or infinite.
-    pub fn first_collision(&self, q: &JointAngles) -> Result<Option<(LinkId, LinkId)>> {
+    pub fn first_collision(&self, q: &Joints) -> Result<Option<(LinkId, LinkId)>> {
         let mut hit = None;
         self.scan(q, |lp| {
             hit = Some(lp);
@@ -238,16 +238,12 @@ impl CollisionGuard {
 
     /// Whether `q` is finite and free of self-collision. A non-finite pose is never free.
     #[must_use]
-    pub fn is_free(&self, q: &JointAngles) -> bool {
+    pub fn is_free(&self, q: &Joints) -> bool {
         matches!(self.first_collision(q), Ok(None))
     }
 
     /// Test every pair; `on_hit` returns whether to continue.
-    fn scan(
-        &self,
-        q: &JointAngles,
-        mut on_hit: impl FnMut((LinkId, LinkId)) -> bool,
-    ) -> Result<()> {
+    fn scan(&self, q: &Joints, mut on_hit: impl FnMut((LinkId, LinkId)) -> bool) -> Result<()> {
         ensure_finite(q)?;
         let fk = self.model.forward_kinematics(q);
         // Posed boxes on the stack: the model has at most a few boxes per link.
@@ -335,7 +331,7 @@ mod tests {
         CollisionGuard::new(&m)
     }
 
-    const REST: JointAngles = [
+    const REST: Joints = [
         0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363,
     ];
 
@@ -464,13 +460,13 @@ mod tests {
         use super::*;
         use proptest::prelude::*;
 
-        fn pose() -> impl Strategy<Value = JointAngles> {
+        fn pose() -> impl Strategy<Value = Joints> {
             let m = guard().model().clone();
             let lim = *m.limits();
             proptest::array::uniform9(0.0f64..1.0).prop_map(move |u| {
                 let mut q = [0.0; 9];
                 for i in 0..9 {
-                    q[i] = lim.lower[i] + u[i] * (lim.upper[i] - lim.lower[i]);
+                    q[i] = lim.lower()[i] + u[i] * (lim.upper()[i] - lim.lower()[i]);
                 }
                 q
             })

@@ -102,3 +102,13 @@ pub enum Error {
 
 /// The crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;
+
+impl From<vocabulary::NonFinite> for Error {
+    fn from(e: vocabulary::NonFinite) -> Self {
+        Error::NonFiniteTarget {
+            dof: e.dof.index(),
+            name: e.dof.name(),
+            value: e.value,
+        }
+    }
+}

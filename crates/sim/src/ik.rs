@@ -4,9 +4,9 @@
 
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 
-use crate::dof::{JointAngles, N_DOF, ensure_finite};
 use crate::error::Result;
 use crate::model::{LinkId, RobotModel};
+use vocabulary::{Joints, NUM_DOF, ensure_finite};
 
 /// One position goal: the point `local` of link `link` should be at `target` (base frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,18 +21,18 @@ pub(crate) struct Goal {
 /// limits. Returns the pose and the largest remaining position error, metres.
 pub(crate) fn solve(
     model: &RobotModel,
-    start: &JointAngles,
-    reference: &JointAngles,
+    start: &Joints,
+    reference: &Joints,
     goals: &[Goal],
-    free: &[bool; N_DOF],
+    free: &[bool; NUM_DOF],
     regularization: f64,
-) -> Result<(JointAngles, f64)> {
+) -> Result<(Joints, f64)> {
     ensure_finite(start)?;
     ensure_finite(reference)?;
     let lim = model.limits();
     let (mut q, _) = lim.clamp(start)?;
-    let cols: Vec<usize> = (0..N_DOF).filter(|&i| free[i]).collect();
-    let residual = |q: &JointAngles| -> DVector<f64> {
+    let cols: Vec<usize> = (0..NUM_DOF).filter(|&i| free[i]).collect();
+    let residual = |q: &Joints| -> DVector<f64> {
         let fk = model.forward_kinematics(q);
         let mut r = DVector::zeros(3 * goals.len());
         for (k, g) in goals.iter().enumerate() {
@@ -44,7 +44,7 @@ pub(crate) fn solve(
     };
     let lambda = 1e-4;
     // DOF pinned at a limit that the last step pushed beyond (projected out next time).
-    let mut pinned = [false; N_DOF];
+    let mut pinned = [false; NUM_DOF];
     for _ in 0..300 {
         let r = residual(&q);
         if r.amax() < 1e-5 {
@@ -78,13 +78,13 @@ pub(crate) fn solve(
         };
         let step = dq.amax();
         let scale = if step > 0.2 { 0.2 / step } else { 1.0 };
-        pinned = [false; N_DOF];
+        pinned = [false; NUM_DOF];
         for (c, &i) in active.iter().enumerate() {
             let v = q[i] + scale * dq[c];
-            if v <= lim.lower[i] || v >= lim.upper[i] {
+            if v <= lim.lower()[i] || v >= lim.upper()[i] {
                 pinned[i] = true;
             }
-            q[i] = v.clamp(lim.lower[i], lim.upper[i]);
+            q[i] = v.clamp(lim.lower()[i], lim.upper()[i]);
         }
         if step < 1e-9 {
             break;
@@ -118,8 +118,9 @@ mod tests {
             local: Point3::origin(),
             target,
         };
-        let mut free = [false; N_DOF];
-        for i in crate::dof::RIGHT_ARM {
+        let mut free = [false; NUM_DOF];
+        for d in vocabulary::Dof::RIGHT_ARM {
+            let i = d.index();
             free[i] = true;
         }
         let (q, err) = solve(&m, &rest, &rest, &[goal], &free, 1e-6).unwrap();

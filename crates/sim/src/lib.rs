@@ -15,8 +15,8 @@
 //! * [`play_action`] / [`ActionPlayer`] — playback of an action, whole or frame by frame.
 //! * [`Teacher`] — the demonstrator: the same chain ×3.5 with pinching claws, scripted
 //!   [`ActionKind`]s with human variation, several [`Instructor`]s, 120 Hz [`MocapFrame`]s.
-//! * [`Origin`] — O_v / O_h / O_r and the object observation `[X, Y, Z, θx, θy, θz, σx, σy,
-//!   σz]` of §II-C.
+//! * The DOF, joint limits and origins O_v / O_h / O_r are `vocabulary`'s; [`World`] observes
+//!   its box through a `vocabulary::Origin`.
 //!
 //! Nothing here reads the wall clock: time is frames × 1/120 s, and capture timestamps are
 //! offsets from a start time the caller passes in.
@@ -53,11 +53,9 @@
 
 pub mod collision_guard;
 pub(crate) mod convert;
-pub mod dof;
 pub mod error;
 pub(crate) mod ik;
 pub mod model;
-pub mod origin;
 pub(crate) mod physics;
 pub mod playback;
 pub mod scene;
@@ -65,12 +63,10 @@ pub mod teacher;
 pub mod world;
 
 pub use collision_guard::{CollisionGuard, DEFAULT_MARGIN, GuardBuilder};
-pub use dof::{DOF_NAMES, DofMask, JointAngles, JointLimits, LEFT_ARM, N_DOF, RIGHT_ARM};
 pub use error::{Error, Result};
 pub use model::{
     CollisionBox, JointSpec, LinkId, LinkPoses, LinkSpec, N_LINKS, RobotModel, SimBody, SimJoint,
 };
-pub use origin::{OBS_LEN, Observation, Origin};
 pub use playback::{
     ActionPlayer, CollisionPolicy, FrameCommand, PlaybackConfig, PlaybackConfigBuilder,
     PlaybackResult, bin_means, play_action,

@@ -13,7 +13,7 @@
 //! # What the loader checks
 //!
 //! The file must parse as URDF and contain exactly the 18 links of [`LinkId`] and the 17
-//! joints of the HOAP-2 tree (9 revolute DOF named as [`crate::DOF_NAMES`], 8 fixed), each
+//! joints of the HOAP-2 tree (9 revolute DOF named as [`vocabulary::Dof::name`], 8 fixed), each
 //! with the expected parent and child; masses positive, inertias positive, collision shapes
 //! boxes with positive sizes, revolute joints with a non-zero axis and finite limits
 //! `lower < upper`, positive effort and velocity. Values themselves (axes, limits, anchors)
@@ -24,8 +24,8 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
-use crate::dof::{JointAngles, JointLimits, N_DOF};
 use crate::error::{Error, Result};
+use vocabulary::{JointLimits, Joints, NUM_DOF};
 
 /// Number of links in the model.
 pub const N_LINKS: usize = 18;
@@ -280,7 +280,7 @@ pub struct SimJoint {
 pub struct RobotModel {
     links: Vec<LinkSpec>,
     joints: Vec<JointSpec>,
-    dof_joint: [usize; N_DOF],
+    dof_joint: [usize; NUM_DOF],
     limits: JointLimits,
     length_scale: f64,
     source: String,
@@ -433,9 +433,9 @@ impl RobotModel {
             }
         }
         let mut joints = Vec::with_capacity(TREE.len());
-        let mut dof_joint = [0usize; N_DOF];
-        let mut lower = [0.0; N_DOF];
-        let mut upper = [0.0; N_DOF];
+        let mut dof_joint = [0usize; NUM_DOF];
+        let mut lower = [0.0; NUM_DOF];
+        let mut upper = [0.0; NUM_DOF];
         for (ji, &(name, parent, child, dof)) in TREE.iter().enumerate() {
             let el = format!("joint {name:?}");
             let mut found = robot.joints.iter().filter(|j| j.name == name);
@@ -534,11 +534,14 @@ impl RobotModel {
             }
             joints.push(spec);
         }
+        // Each limit was checked finite with lower < upper above; `new` says so again.
+        let limits =
+            JointLimits::new(lower, upper).map_err(|e| invalid(file, "<limit>", e.to_string()))?;
         Ok(RobotModel {
             links: link_specs,
             joints,
             dof_joint,
-            limits: JointLimits { lower, upper },
+            limits,
             length_scale: 1.0,
             source: file.to_owned(),
         })
@@ -619,7 +622,7 @@ impl RobotModel {
     }
 
     /// Link frames in the torso (URDF root) frame.
-    fn torso_frame_fk(&self, q: &JointAngles) -> LinkPoses {
+    fn torso_frame_fk(&self, q: &Joints) -> LinkPoses {
         let mut t = [Isometry3::identity(); N_LINKS];
         for j in &self.joints {
             let mut pose = t[j.parent.index()] * j.origin;
@@ -635,7 +638,7 @@ impl RobotModel {
     ///
     /// Angles are used as given (no clamping); NaN propagates into the poses.
     #[must_use]
-    pub fn forward_kinematics(&self, q: &JointAngles) -> LinkPoses {
+    pub fn forward_kinematics(&self, q: &Joints) -> LinkPoses {
         let mut t = self.torso_frame_fk(q);
         let base_inv = t[LinkId::Pelvis.index()].inverse();
         for p in &mut t {
@@ -650,7 +653,7 @@ impl RobotModel {
     /// shoulder pitch link, shoulder roll link, upper arm, forearm (+ hand).
     #[must_use]
     pub fn sim_bodies(&self) -> Vec<SimBody> {
-        let zero = self.torso_frame_fk(&[0.0; N_DOF]);
+        let zero = self.torso_frame_fk(&[0.0; NUM_DOF]);
         // Body of each link: the nearest ancestor-or-self that is the child of a revolute
         // joint, or the torso / pelvis. Welded links ride on it.
         let mut body_of = [usize::MAX; N_LINKS];
@@ -793,6 +796,13 @@ mod tests {
     /// One DESIGN.md row: joint, anchor, axis, lower, upper, child, child mass.
     type Row = (&'static str, [f64; 3], [f64; 3], f64, f64, LinkId, f64);
 
+    /// The URDF's limits are `vocabulary`'s default table, to the bit: a node that clamps with
+    /// [`JointLimits::HOAP2`] sends what the robot, which reads the URDF, would.
+    #[test]
+    fn urdf_limits_are_the_design_table() {
+        assert_eq!(model().limits(), &JointLimits::HOAP2);
+    }
+
     /// The DESIGN.md table, row by row.
     #[test]
     fn urdf_matches_the_design_table() {
@@ -885,7 +895,7 @@ mod tests {
         for (d, (name, anchor, axis, lo, hi, child, mass)) in table.into_iter().enumerate() {
             let j = m.dof_joint(d).unwrap();
             assert_eq!(j.name, name);
-            assert_eq!(crate::DOF_NAMES[d], name);
+            assert_eq!(vocabulary::Dof::ALL[d].name(), name);
             assert_eq!(j.child, child);
             assert_relative_eq!(
                 j.origin.translation.vector,
@@ -924,7 +934,7 @@ mod tests {
     #[test]
     fn zero_pose_arms_point_forward_and_hanging_pose_hangs() {
         let m = model();
-        let fk = m.forward_kinematics(&[0.0; N_DOF]);
+        let fk = m.forward_kinematics(&[0.0; NUM_DOF]);
         let hand = fk[LinkId::LHand.index()].translation.vector;
         // Shoulder (−0.034, 0.0995, 0.09) + 0.201 m along +x.
         assert_relative_eq!(hand, Vector3::new(0.167, 0.0995, 0.09), epsilon = 1e-9);
@@ -941,14 +951,14 @@ mod tests {
     #[test]
     fn waist_pitch_leans_the_torso_forward_over_a_fixed_pelvis() {
         let m = model();
-        let mut q = [0.0; N_DOF];
+        let mut q = [0.0; NUM_DOF];
         q[0] = 0.5;
         let fk = m.forward_kinematics(&q);
         assert_eq!(fk[LinkId::Pelvis.index()], Isometry3::identity());
         let head = fk[LinkId::Torso.index()] * nalgebra::Point3::new(0.0, 0.0, 0.2);
         assert!(head.x > 0.09 && head.z < 0.2, "{head}");
         // Legs do not move with the waist.
-        let foot0 = m.forward_kinematics(&[0.0; N_DOF])[LinkId::LFoot.index()];
+        let foot0 = m.forward_kinematics(&[0.0; NUM_DOF])[LinkId::LFoot.index()];
         assert_relative_eq!(fk[LinkId::LFoot.index()], foot0, epsilon = 1e-12);
         assert_relative_eq!(foot0.translation.z, -0.255, epsilon = 1e-12);
     }

@@ -6,10 +6,10 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use rapier3d::prelude::*;
 
 use crate::convert::{pose_from_parry, pose_to_parry, vec_to_parry};
-use crate::dof::{JointAngles, N_DOF};
 use crate::error::{Error, Result};
 use crate::model::{LinkId, RobotModel};
 use crate::scene::{BoxSpec, PhysicsSpec, StationSpec};
+use vocabulary::{Joints, NUM_DOF};
 
 /// Collision group of a body's links: they touch the world, never each other (self
 /// collision is the guard's job, paper §II-B; this also keeps adjacent links from jamming).
@@ -39,7 +39,7 @@ pub(crate) struct Articulation {
     pub(crate) colliders: Vec<(LinkId, ColliderHandle)>,
     /// Per DOF: the multibody joint and the sign (simulator angle = sign × DOF angle).
     dofs: Vec<(MultibodyJointHandle, f64)>,
-    pub(crate) max_speed: JointAngles,
+    pub(crate) max_speed: Joints,
     stiffness: f32,
     damping: f32,
 }
@@ -51,7 +51,7 @@ impl Articulation {
         world: &mut PhysicsWorld,
         model: &RobotModel,
         base: &Isometry3<f64>,
-        q0: &JointAngles,
+        q0: &Joints,
         spec: &StationSpec,
         skip_hands: bool,
     ) -> Result<Self> {
@@ -115,8 +115,8 @@ impl Articulation {
             }
             bodies.push((b.link, h));
         }
-        let mut dofs = vec![(MultibodyJointHandle::invalid(), 1.0); N_DOF];
-        let mut max_speed = [0.0; N_DOF];
+        let mut dofs = vec![(MultibodyJointHandle::invalid(), 1.0); NUM_DOF];
+        let mut max_speed = [0.0; NUM_DOF];
         for (bi, b) in sim_bodies.iter().enumerate() {
             let (Some(p), Some(j)) = (b.parent, &b.joint) else {
                 continue;
@@ -170,9 +170,9 @@ impl Articulation {
     }
 
     /// Set the joint coordinates to `q` at rest (zero velocity) and move the bodies there.
-    pub(crate) fn teleport(&self, world: &mut PhysicsWorld, q: &JointAngles) {
+    pub(crate) fn teleport(&self, world: &mut PhysicsWorld, q: &Joints) {
         let current = self.joint_angles(world);
-        let mut slots = Vec::with_capacity(N_DOF);
+        let mut slots = Vec::with_capacity(NUM_DOF);
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
             if let Some((mb, link)) = world.multibody_joints.get(h)
                 && let Some(l) = mb.link(link)
@@ -202,8 +202,8 @@ impl Articulation {
     }
 
     /// Measured joint angles (simulator coordinates turned back into DOF angles).
-    pub(crate) fn joint_angles(&self, world: &PhysicsWorld) -> JointAngles {
-        let mut q = [0.0; N_DOF];
+    pub(crate) fn joint_angles(&self, world: &PhysicsWorld) -> Joints {
+        let mut q = [0.0; NUM_DOF];
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
             if let Some((mb, link)) = world.multibody_joints.get(h)
                 && let Some(l) = mb.link(link)
@@ -215,8 +215,8 @@ impl Articulation {
     }
 
     /// Measured joint speeds, rad/s.
-    pub(crate) fn joint_velocities(&self, world: &PhysicsWorld) -> JointAngles {
-        let mut v = [0.0; N_DOF];
+    pub(crate) fn joint_velocities(&self, world: &PhysicsWorld) -> Joints {
+        let mut v = [0.0; NUM_DOF];
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
             if let Some((mb, link)) = world.multibody_joints.get(h)
                 && let Some(l) = mb.link(link)
@@ -229,7 +229,7 @@ impl Articulation {
     }
 
     /// Set every motor's set-point.
-    pub(crate) fn set_targets(&self, world: &mut PhysicsWorld, q: &JointAngles, qd: &JointAngles) {
+    pub(crate) fn set_targets(&self, world: &mut PhysicsWorld, q: &Joints, qd: &Joints) {
         for (d, &(h, sign)) in self.dofs.iter().enumerate() {
             if let Some((mb, link)) = world.multibody_joints.get_mut(h)
                 && let Some(l) = mb.link_mut(link)
@@ -302,9 +302,9 @@ pub(crate) struct Station {
     pub(crate) substeps: u32,
     pub(crate) frame: u64,
     /// Set-point at the start and end of the current frame, and its rate.
-    prev_target: JointAngles,
-    target: JointAngles,
-    target_rate: JointAngles,
+    prev_target: Joints,
+    target: Joints,
+    target_rate: Joints,
 }
 
 impl Station {
@@ -399,21 +399,21 @@ impl Station {
             frame: 0,
             prev_target: q0,
             target: q0,
-            target_rate: [0.0; N_DOF],
+            target_rate: [0.0; NUM_DOF],
         })
     }
 
     /// The set-point the motors reach at the end of this frame.
-    pub(crate) fn target(&self) -> &JointAngles {
+    pub(crate) fn target(&self) -> &Joints {
         &self.target
     }
 
     /// Set the motors' set-point for the next frame (already clamped and rate limited by
     /// the caller).
-    pub(crate) fn set_target(&mut self, q: &JointAngles) {
+    pub(crate) fn set_target(&mut self, q: &Joints) {
         self.prev_target = self.target;
         self.target = *q;
-        for i in 0..N_DOF {
+        for i in 0..NUM_DOF {
             self.target_rate[i] = (self.target[i] - self.prev_target[i]) / self.frame_dt;
         }
     }
@@ -427,7 +427,7 @@ impl Station {
     /// Hold the current set-point (no motion within the next frame).
     pub(crate) fn hold(&mut self) {
         self.prev_target = self.target;
-        self.target_rate = [0.0; N_DOF];
+        self.target_rate = [0.0; NUM_DOF];
     }
 
     /// One frame: all substeps, set-point interpolated across them.
@@ -435,7 +435,7 @@ impl Station {
         let n = f64::from(self.substeps);
         for s in 0..self.substeps {
             let a = f64::from(s + 1) / n;
-            let q: JointAngles = std::array::from_fn(|i| {
+            let q: Joints = std::array::from_fn(|i| {
                 self.prev_target[i] + a * (self.target[i] - self.prev_target[i])
             });
             self.body
@@ -447,7 +447,7 @@ impl Station {
         // holds (its velocity feed-forward would otherwise keep driving the joints, and a
         // joint would settle ~damping·rate/stiffness past its set-point).
         self.prev_target = self.target;
-        self.target_rate = [0.0; N_DOF];
+        self.target_rate = [0.0; NUM_DOF];
         self.frame += 1;
     }
 
@@ -461,13 +461,13 @@ impl Station {
     }
 
     /// Move the body to `q` at rest, set-point = `q`.
-    pub(crate) fn reset_body(&mut self, q: &JointAngles) {
+    pub(crate) fn reset_body(&mut self, q: &Joints) {
         self.body.teleport(&mut self.world, q);
         let q = self.body.joint_angles(&self.world);
         self.prev_target = q;
         self.target = q;
-        self.target_rate = [0.0; N_DOF];
-        self.body.set_targets(&mut self.world, &q, &[0.0; N_DOF]);
+        self.target_rate = [0.0; NUM_DOF];
+        self.body.set_targets(&mut self.world, &q, &[0.0; NUM_DOF]);
         self.sync();
     }
 

@@ -9,11 +9,11 @@
 //! [`World`] and reports the object's final state.
 
 use crate::collision_guard::CollisionGuard;
-use crate::dof::{JointAngles, N_DOF, ensure_finite};
 use crate::error::{Error, Result};
 use crate::model::LinkId;
-use crate::origin::{Observation, Origin};
 use crate::world::World;
+use vocabulary::{Joints, NUM_DOF, ensure_finite};
+use vocabulary::{OBSERVATION_LEN, Origin};
 
 /// What to do when a target pose is predicted to collide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -103,7 +103,7 @@ pub struct FrameCommand {
     pub frame: usize,
     /// The pose to send (the interpolated target, clamped to the joint limits — or the
     /// previous safe pose when the target was blocked).
-    pub target: JointAngles,
+    pub target: Joints,
     /// The colliding pair if this frame's target was blocked.
     pub blocked: Option<(LinkId, LinkId)>,
     /// Whether the interpolated target had to be clamped to the joint limits.
@@ -113,13 +113,13 @@ pub struct FrameCommand {
 /// Frame-by-frame playback of one action.
 #[derive(Debug, Clone)]
 pub struct ActionPlayer {
-    start: JointAngles,
-    waypoints: Vec<JointAngles>,
+    start: Joints,
+    waypoints: Vec<Joints>,
     /// Frame at which each waypoint is reached.
     ends: Vec<usize>,
     settle_frames: usize,
     frame: usize,
-    last_safe: JointAngles,
+    last_safe: Joints,
     aborted: bool,
     blocked: usize,
     clamped: usize,
@@ -138,8 +138,8 @@ impl ActionPlayer {
     /// durations, a total over 10 minutes or a non-positive frame period;
     /// [`Error::NonFiniteTarget`] for a non-finite pose.
     pub fn new(
-        start: &JointAngles,
-        waypoints: &[JointAngles],
+        start: &Joints,
+        waypoints: &[Joints],
         durations: &[f64],
         frame_dt: f64,
         config: &PlaybackConfig,
@@ -209,7 +209,7 @@ impl ActionPlayer {
     /// The interpolated (unchecked, unclamped) target of frame `frame` (frame 0 is the
     /// first step away from the start; frames past the end give the last waypoint).
     #[must_use]
-    pub fn target_at(&self, frame: usize) -> JointAngles {
+    pub fn target_at(&self, frame: usize) -> Joints {
         let f = frame + 1;
         let Some(seg) = self.ends.iter().position(|&e| f <= e) else {
             return self.waypoints[self.waypoints.len() - 1];
@@ -222,8 +222,8 @@ impl ActionPlayer {
         };
         let to = self.waypoints[seg];
         let a = (f - begin) as f64 / (self.ends[seg] - begin) as f64;
-        let mut q = [0.0; N_DOF];
-        for i in 0..N_DOF {
+        let mut q = [0.0; NUM_DOF];
+        for i in 0..NUM_DOF {
             q[i] = from[i] + a * (to[i] - from[i]);
         }
         q
@@ -317,9 +317,9 @@ impl ActionPlayer {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PlaybackResult {
     /// The object observation before the action (in the origin passed in).
-    pub start_object: Observation,
+    pub start_object: [f64; OBSERVATION_LEN],
     /// The object observation after the action and the settle time.
-    pub final_object: Observation,
+    pub final_object: [f64; OBSERVATION_LEN],
     /// Frames stepped (motion + settle).
     pub frames: usize,
     /// Frames whose target was withheld by the guard.
@@ -342,7 +342,7 @@ pub struct PlaybackResult {
 pub fn play_action(
     world: &mut World,
     guard: &CollisionGuard,
-    waypoints: &[JointAngles],
+    waypoints: &[Joints],
     durations: &[f64],
     origin: &Origin,
     config: &PlaybackConfig,
@@ -356,7 +356,7 @@ pub fn play_action(
         world.step();
         let q = world.joint_angles();
         let sent = world.commanded();
-        for i in 0..N_DOF {
+        for i in 0..NUM_DOF {
             max_err = max_err.max((q[i] - sent[i]).abs());
         }
     }
@@ -381,10 +381,10 @@ pub fn play_action(
 /// # Errors
 /// [`Error::BadAction`] if `states` is 0 or exceeds the trajectory length.
 pub fn bin_means(
-    trajectory: &[JointAngles],
+    trajectory: &[Joints],
     states: usize,
     frame_dt: f64,
-) -> Result<(Vec<JointAngles>, Vec<f64>)> {
+) -> Result<(Vec<Joints>, Vec<f64>)> {
     if states == 0 || states > trajectory.len() {
         return Err(Error::BadAction {
             reason: format!(
@@ -398,9 +398,9 @@ pub fn bin_means(
     let mut durations = Vec::with_capacity(states);
     for s in 0..states {
         let (a, b) = (s * n / states, (s + 1) * n / states);
-        let mut m = [0.0; N_DOF];
+        let mut m = [0.0; NUM_DOF];
         for q in &trajectory[a..b] {
-            for i in 0..N_DOF {
+            for i in 0..NUM_DOF {
                 m[i] += q[i];
             }
         }
@@ -434,9 +434,9 @@ mod tests {
 
     #[test]
     fn interpolates_linearly_between_waypoints() {
-        let start = [0.0; N_DOF];
-        let a = [0.1; N_DOF];
-        let b = [0.3; N_DOF];
+        let start = [0.0; NUM_DOF];
+        let a = [0.1; NUM_DOF];
+        let b = [0.3; NUM_DOF];
         let p = ActionPlayer::new(
             &start,
             &[a, b],
@@ -457,7 +457,7 @@ mod tests {
     #[test]
     fn bad_actions_are_errors() {
         let c = PlaybackConfig::default();
-        let s = [0.0; N_DOF];
+        let s = [0.0; NUM_DOF];
         assert!(ActionPlayer::new(&s, &[], &[], DT, &c).is_err());
         assert!(ActionPlayer::new(&s, &[s], &[1.0, 1.0], DT, &c).is_err());
         assert!(ActionPlayer::new(&s, &[s], &[-1.0], DT, &c).is_err());
@@ -529,7 +529,7 @@ mod tests {
         assert!(p.failed_by_collision());
         assert!(p.blocked_frames() < p.total_frames());
         let last = last.unwrap().target;
-        for i in 0..N_DOF {
+        for i in 0..NUM_DOF {
             assert_relative_eq!(last[i], rest[i], epsilon = 1e-12);
         }
     }
@@ -583,7 +583,7 @@ mod tests {
 
     #[test]
     fn bin_means_summarise_a_trajectory() {
-        let traj: Vec<JointAngles> = (0..100).map(|k| [f64::from(k); N_DOF]).collect();
+        let traj: Vec<Joints> = (0..100).map(|k| [f64::from(k); NUM_DOF]).collect();
         let (m, d) = bin_means(&traj, 10, DT).unwrap();
         assert_eq!(m.len(), 10);
         assert_relative_eq!(m[0][0], 4.5);

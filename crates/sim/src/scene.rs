@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::dof::{DOF_NAMES, JointAngles};
 use crate::error::{Error, Result};
+use vocabulary::{Dof, Joints};
 
 /// Physics settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -94,7 +94,7 @@ pub struct StationSpec {
     /// The base frame (pelvis, at the waist joint) in O_v.
     pub base: Placement,
     /// Starting / resting pose, radians, DOF order.
-    pub rest_pose: JointAngles,
+    pub rest_pose: Joints,
     /// Motor gains.
     pub motor: MotorSpec,
     /// Friction of the body's links other than the hands.
@@ -250,7 +250,7 @@ impl Check<'_> {
             if !v.is_finite() {
                 return Err(self.err(
                     format!("{p}.rest_pose[{i}]"),
-                    format!("{} must be finite", DOF_NAMES[i]),
+                    format!("{} must be finite", Dof::ALL[i].name()),
                 ));
             }
         }

@@ -39,13 +39,13 @@ use rand_distr::{Distribution, Normal};
 use rapier3d::prelude::*;
 
 use crate::convert::{pose_from_parry, pose_to_parry};
-use crate::dof::{JointAngles, LEFT_ARM, N_DOF, RIGHT_ARM};
 use crate::error::{Error, Result};
 use crate::ik::{Goal, solve};
 use crate::model::{LinkId, RobotModel};
-use crate::origin::{Observation, Origin};
 use crate::physics::{Station, body_groups};
 use crate::scene::{ClawSpec, Scene};
+use vocabulary::{Dof, Joints, NUM_DOF};
+use vocabulary::{OBSERVATION_LEN, Origin};
 
 /// The scripted actions (paper Fig. 3a pushes, §IV-B lifts).
 #[derive(
@@ -132,7 +132,7 @@ pub struct Instructor {
     /// Probability that a demonstration is sloppy.
     pub sloppy_probability: f64,
     /// Posture offset added to every keyframe's posture (elbows out, shoulders up...), rad.
-    pub posture: JointAngles,
+    pub posture: Joints,
 }
 
 /// Builder for [`Instructor`].
@@ -170,7 +170,7 @@ impl InstructorBuilder {
         self
     }
     /// Posture offset.
-    pub fn posture(mut self, v: JointAngles) -> Self {
+    pub fn posture(mut self, v: Joints) -> Self {
         self.0.posture = v;
         self
     }
@@ -210,7 +210,7 @@ impl Instructor {
             amplitude: 1.0,
             noise_deg: 1.5,
             sloppy_probability: 0.1,
-            posture: [0.0; N_DOF],
+            posture: [0.0; NUM_DOF],
         })
     }
 
@@ -227,7 +227,7 @@ impl Instructor {
             posture,
         };
         vec![
-            mk("ana", 1.1, 1.0, 1.0, 0.05, [0.0; N_DOF]),
+            mk("ana", 1.1, 1.0, 1.0, 0.05, [0.0; NUM_DOF]),
             mk(
                 "ben",
                 0.8,
@@ -257,7 +257,7 @@ pub struct MocapFrame {
     pub joint_time: f64,
     /// The teacher's 9 joint angles in robot DOF order, radians (already extracted: the
     /// `retarget` crate's linear map applies as to any joint stream).
-    pub joints: JointAngles,
+    pub joints: Joints,
     /// Capture time of the object pose, s.
     pub object_time: f64,
     /// The box's pose in O_v.
@@ -291,7 +291,7 @@ pub struct Demonstration {
 impl Demonstration {
     /// The joint-angle sequence.
     #[must_use]
-    pub fn joint_trajectory(&self) -> Vec<JointAngles> {
+    pub fn joint_trajectory(&self) -> Vec<Joints> {
         self.frames.iter().map(|f| f.joints).collect()
     }
 
@@ -317,7 +317,7 @@ impl Demonstration {
 struct Key {
     /// Wrist targets (base frame) for the left and right hand; `None` = follow the posture.
     targets: [Option<Point3<f64>>; 2],
-    posture: JointAngles,
+    posture: Joints,
     yaw: [f64; 2],
     grip: [f64; 2],
     /// Seconds to reach this key from the previous one, at speed 1.
@@ -346,6 +346,7 @@ pub struct Teacher {
     claws: [Claw; 2],
     yaw: [f64; 2],
     grip: [f64; 2],
+    origin: Origin,
 }
 
 impl std::fmt::Debug for Teacher {
@@ -365,12 +366,12 @@ fn inner(hand: usize) -> f64 {
 const LEAN: f64 = 0.3;
 
 /// `[0, p, r, t, e, p, −r, −t, e]`: a symmetric posture from left-arm angles.
-fn both(p: f64, r: f64, t: f64, e: f64) -> JointAngles {
+fn both(p: f64, r: f64, t: f64, e: f64) -> Joints {
     [0.0, p, r, t, e, p, -r, -t, e]
 }
 
 /// The right arm at `(p, r, t, e)` (left-arm sign convention), the left arm at `rest`.
-fn right(rest: &JointAngles, p: f64, r: f64, t: f64, e: f64) -> JointAngles {
+fn right(rest: &Joints, p: f64, r: f64, t: f64, e: f64) -> Joints {
     let mut q = *rest;
     q[0] = LEAN;
     q[5] = p;
@@ -381,7 +382,7 @@ fn right(rest: &JointAngles, p: f64, r: f64, t: f64, e: f64) -> JointAngles {
 }
 
 /// Mirror of [`right`] for the left arm.
-fn left(rest: &JointAngles, p: f64, r: f64, t: f64, e: f64) -> JointAngles {
+fn left(rest: &Joints, p: f64, r: f64, t: f64, e: f64) -> Joints {
     let mut q = *rest;
     q[0] = LEAN;
     q[1] = p;
@@ -401,6 +402,10 @@ impl Teacher {
         let spec = &scene.teacher;
         let model = robot.scaled(spec.scale, spec.mass_scale)?;
         let (station, claws) = Self::build_world(scene, &model)?;
+        let origin = Origin::uniform(station.base, spec.scale).map_err(|e| Error::Config {
+            field: "teacher.scale",
+            reason: e.to_string(),
+        })?;
         let mut t = Teacher {
             station,
             model,
@@ -408,6 +413,7 @@ impl Teacher {
             claws,
             yaw: [0.0; 2],
             grip: [0.0; 2],
+            origin,
         };
         t.place_claws();
         Ok(t)
@@ -422,7 +428,7 @@ impl Teacher {
         let mut station = Station::build(physics, &scene.box_spec, &spec.station, model, true)?;
         let forearms = [LinkId::LForearm, LinkId::RForearm];
         let hands = [LinkId::LHand, LinkId::RHand];
-        let zero = model.forward_kinematics(&[0.0; N_DOF]);
+        let zero = model.forward_kinematics(&[0.0; NUM_DOF]);
         let mut claws = Vec::with_capacity(2);
         for hand in 0..2 {
             let forearm = station
@@ -458,10 +464,7 @@ impl Teacher {
     /// The human origin O_h: the teacher's base frame, scaled by its size (3.5).
     #[must_use]
     pub fn origin(&self) -> Origin {
-        Origin {
-            pose: self.station.base,
-            scale: self.scene.teacher.scale,
-        }
+        self.origin
     }
 
     /// Frame period, s.
@@ -484,13 +487,13 @@ impl Teacher {
 
     /// The box observation relative to `origin` (see [`crate::World::box_observation`]).
     #[must_use]
-    pub fn box_observation(&self, origin: &Origin) -> Observation {
+    pub fn box_observation(&self, origin: &Origin) -> [f64; OBSERVATION_LEN] {
         origin.observe(&self.box_pose(), &Vector3::repeat(1.0))
     }
 
     /// Measured joint angles.
     #[must_use]
-    pub fn joint_angles(&self) -> JointAngles {
+    pub fn joint_angles(&self) -> Joints {
         self.station.body.joint_angles(&self.station.world)
     }
 
@@ -553,10 +556,10 @@ impl Teacher {
     }
 
     /// One frame with the given body set-point, wrist yaws and grips.
-    pub(crate) fn step(&mut self, q: &JointAngles, yaw: [f64; 2], grip: [f64; 2]) {
+    pub(crate) fn step(&mut self, q: &Joints, yaw: [f64; 2], grip: [f64; 2]) {
         let (q, _) = match self.model.limits().clamp(q) {
             Ok(v) => v,
-            Err(_) => (*self.station.target(), crate::DofMask::EMPTY),
+            Err(_) => (*self.station.target(), vocabulary::DofMask::EMPTY),
         };
         self.station.set_target(&q);
         self.yaw = yaw;
@@ -680,7 +683,7 @@ impl Teacher {
                 *r += p + gain * noise.sample(&mut rng);
             }
             let mut goals = Vec::new();
-            let mut free = [false; N_DOF];
+            let mut free = [false; NUM_DOF];
             for hand in 0..2 {
                 if let Some(t) = key.targets[hand] {
                     goals.push(Goal {
@@ -688,8 +691,8 @@ impl Teacher {
                         local: Point3::origin(),
                         target: t,
                     });
-                    for i in [LEFT_ARM, RIGHT_ARM][hand] {
-                        free[i] = true;
+                    for d in [Dof::LEFT_ARM, Dof::RIGHT_ARM][hand] {
+                        free[d.index()] = true;
                     }
                 }
             }
@@ -703,7 +706,7 @@ impl Teacher {
                 // Start from the previous keyframe's arms where they are free so that the
                 // solution stays on the same branch, regularised to the noisy posture.
                 let mut start = reference;
-                for i in 0..N_DOF {
+                for i in 0..NUM_DOF {
                     if free[i] {
                         start[i] = 0.5 * (reference[i] + prev[i]);
                     }
@@ -754,7 +757,7 @@ impl Teacher {
                      frames: &mut Vec<MocapFrame>,
                      seq: &mut u64,
                      secs: f64,
-                     q: JointAngles,
+                     q: Joints,
                      yaw,
                      grip| {
             for _ in 0..(secs / dt).round() as usize {
@@ -778,8 +781,8 @@ impl Teacher {
             for i in 1..=n {
                 let s = i as f64 / n as f64;
                 let a = s * s * (3.0 - 2.0 * s);
-                let mut q = [0.0; N_DOF];
-                for j in 0..N_DOF {
+                let mut q = [0.0; NUM_DOF];
+                for j in 0..NUM_DOF {
                     q[j] = q0[j] + a * (q1[j] - q0[j]);
                 }
                 let lerp2 =

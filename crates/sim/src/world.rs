@@ -5,18 +5,18 @@ use std::path::Path;
 use nalgebra::{Isometry3, Vector3};
 
 use crate::convert::pose_from_parry;
-use crate::dof::{DofMask, JointAngles, JointLimits, N_DOF};
 use crate::error::{Error, Result};
 use crate::model::{LinkId, RobotModel};
-use crate::origin::{Observation, Origin};
 use crate::physics::Station;
 use crate::scene::Scene;
+use vocabulary::{Dof, DofMask, JointLimits, Joints, NUM_DOF};
+use vocabulary::{OBSERVATION_LEN, Origin};
 
 /// What happened to one joint command.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CommandReport {
     /// The set-point actually sent to the motors.
-    pub sent: JointAngles,
+    pub sent: Joints,
     /// DOF whose target was outside the joint limits and was clamped.
     pub clamped: DofMask,
     /// DOF whose target moved faster than the motor's maximum speed (5 rad/s) from the
@@ -32,7 +32,7 @@ pub trait RobotDriver {
     ///
     /// # Errors
     /// [`Error::NonFiniteTarget`] (nothing is sent).
-    fn command(&mut self, target: &JointAngles) -> Result<CommandReport>;
+    fn command(&mut self, target: &Joints) -> Result<CommandReport>;
 
     /// Let `dt` seconds pass.
     ///
@@ -53,9 +53,9 @@ pub struct RobotState {
     /// Time since start, s.
     pub time: f64,
     /// Measured joint angles.
-    pub joints: JointAngles,
+    pub joints: Joints,
     /// The last set-point sent.
-    pub commanded: JointAngles,
+    pub commanded: Joints,
 }
 
 /// Below these speeds (m/s, rad/s) for [`REST_FRAMES`] frames in a row, every body of the
@@ -78,6 +78,7 @@ pub struct World {
     /// Frames in a row that ended with every body at rest.
     frames_at_rest: u32,
     rest_skip: bool,
+    origin: Origin,
 }
 
 impl std::fmt::Debug for World {
@@ -96,7 +97,12 @@ impl World {
     /// [`Error::Physics`] if rapier refuses a joint (not expected for a validated model).
     pub fn new(scene: &Scene, model: &RobotModel) -> Result<Self> {
         let station = Station::build(&scene.physics, &scene.box_spec, &scene.robot, model, false)?;
+        let origin = Origin::uniform(station.base, 1.0).map_err(|e| Error::Config {
+            field: "robot.base",
+            reason: e.to_string(),
+        })?;
         Ok(World {
+            origin,
             station,
             model: model.clone(),
             scene: scene.clone(),
@@ -148,15 +154,12 @@ impl World {
     /// The robot origin O_r (base frame in O_v, scale 1).
     #[must_use]
     pub fn robot_origin(&self) -> Origin {
-        Origin {
-            pose: self.station.base,
-            scale: 1.0,
-        }
+        self.origin
     }
 
     /// The resting pose from the scene.
     #[must_use]
-    pub fn rest_pose(&self) -> JointAngles {
+    pub fn rest_pose(&self) -> Joints {
         self.scene.robot.rest_pose
     }
 
@@ -164,18 +167,18 @@ impl World {
     ///
     /// # Errors
     /// [`Error::NonFiniteTarget`]; nothing is sent.
-    pub fn command(&mut self, target: &JointAngles) -> Result<CommandReport> {
+    pub fn command(&mut self, target: &Joints) -> Result<CommandReport> {
         let (clamped_q, clamped) = self.model.limits().clamp(target)?;
         let prev = *self.station.target();
         let mut sent = clamped_q;
         let mut rate_limited = DofMask::EMPTY;
         let body = &self.station.body;
-        for i in 0..N_DOF {
+        for i in 0..NUM_DOF {
             let max = body.max_speed[i] * self.station.frame_dt;
             let d = sent[i] - prev[i];
             if d.abs() > max {
                 sent[i] = prev[i] + max.copysign(d);
-                rate_limited.insert(i);
+                rate_limited.insert(Dof::ALL[i]);
             }
         }
         self.station.set_target(&sent);
@@ -239,19 +242,19 @@ impl World {
 
     /// Measured joint angles.
     #[must_use]
-    pub fn joint_angles(&self) -> JointAngles {
+    pub fn joint_angles(&self) -> Joints {
         self.station.body.joint_angles(&self.station.world)
     }
 
     /// Measured joint speeds, rad/s.
     #[must_use]
-    pub fn joint_velocities(&self) -> JointAngles {
+    pub fn joint_velocities(&self) -> Joints {
         self.station.body.joint_velocities(&self.station.world)
     }
 
     /// The current motor set-point.
     #[must_use]
-    pub fn commanded(&self) -> JointAngles {
+    pub fn commanded(&self) -> Joints {
         *self.station.target()
     }
 
@@ -334,7 +337,7 @@ impl World {
     ///
     /// # Errors
     /// [`Error::NonFiniteTarget`].
-    pub fn set_joint_angles(&mut self, q: &JointAngles) -> Result<DofMask> {
+    pub fn set_joint_angles(&mut self, q: &Joints) -> Result<DofMask> {
         let (q, mask) = self.model.limits().clamp(q)?;
         self.station.reset_body(&q);
         self.frames_at_rest = 0;
@@ -354,9 +357,9 @@ impl World {
     }
 
     /// The box as `[X, Y, Z, θx, θy, θz, σx, σy, σz]` relative to `origin` (σ = size
-    /// relative to the scene's box, divided by the origin's scale; see [`crate::origin`]).
+    /// relative to the scene's box, divided by the origin's scale; see [`vocabulary::Origin::observe`]).
     #[must_use]
-    pub fn box_observation(&self, origin: &Origin) -> Observation {
+    pub fn box_observation(&self, origin: &Origin) -> [f64; OBSERVATION_LEN] {
         origin.observe(&self.box_pose(), &Vector3::repeat(1.0))
     }
 
@@ -392,7 +395,7 @@ impl World {
 }
 
 impl RobotDriver for World {
-    fn command(&mut self, target: &JointAngles) -> Result<CommandReport> {
+    fn command(&mut self, target: &Joints) -> Result<CommandReport> {
         World::command(self, target)
     }
 
@@ -574,7 +577,7 @@ mod tests {
             w.step();
         }
         let q = w.joint_angles();
-        for i in 0..N_DOF {
+        for i in 0..NUM_DOF {
             hold = hold.max((q[i] - rest[i]).abs());
         }
         assert!(hold < 0.006, "rest-pose sag {hold}");
@@ -596,7 +599,7 @@ mod tests {
             assert!(r.clamped.is_empty() && r.rate_limited.is_empty());
             w.step();
             let q = w.joint_angles();
-            for i in 0..N_DOF {
+            for i in 0..NUM_DOF {
                 worst = worst.max((q[i] - tgt[i]).abs());
             }
         }
@@ -611,7 +614,7 @@ mod tests {
         tgt[4] = 1.0; // elbow beyond its +0.01745 limit
         tgt[2] = -0.5; // left roll below −0.0175
         let r = w.command(&tgt).unwrap();
-        assert!(r.clamped.contains(4) && r.clamped.contains(2));
+        assert!(r.clamped.contains(Dof::LeftElbow) && r.clamped.contains(Dof::LeftShoulderRoll));
         assert_eq!(r.clamped.count(), 2);
         let lim = *w.model().limits();
         assert!(
@@ -623,8 +626,8 @@ mod tests {
             w.step();
         }
         let q = w.joint_angles();
-        assert!(q[4] <= lim.upper[4] + 0.01, "{}", q[4]);
-        assert!(q[2] >= lim.lower[2] - 0.01, "{}", q[2]);
+        assert!(q[4] <= lim.upper()[4] + 0.01, "{}", q[4]);
+        assert!(q[2] >= lim.lower()[2] - 0.01, "{}", q[2]);
         let before = w.commanded();
         tgt[1] = f64::NAN;
         assert!(matches!(
@@ -640,7 +643,7 @@ mod tests {
         let mut tgt = w.rest_pose();
         tgt[1] -= 1.0;
         let r = w.command(&tgt).unwrap();
-        assert!(r.rate_limited.contains(1));
+        assert!(r.rate_limited.contains(Dof::LeftShoulderPitch));
         let step = (w.commanded()[1] - w.rest_pose()[1]).abs();
         assert!((step - 5.0 / 120.0).abs() < 1e-6, "{step}");
     }
@@ -709,17 +712,17 @@ mod tests {
             fn guard_fk_matches_rapier_link_poses(u in proptest::array::uniform9(0.0f64..1.0)) {
                 let mut w = open_space();
                 let lim = *w.model().limits();
-                let mut q = [0.0; N_DOF];
-                for i in 0..N_DOF {
-                    q[i] = lim.lower[i] + u[i] * (lim.upper[i] - lim.lower[i]);
+                let mut q = [0.0; NUM_DOF];
+                for i in 0..NUM_DOF {
+                    q[i] = lim.lower()[i] + u[i] * (lim.upper()[i] - lim.lower()[i]);
                 }
                 w.set_joint_angles(&q).unwrap();
                 let measured = w.joint_angles();
-                for i in 0..N_DOF {
+                for i in 0..NUM_DOF {
                     prop_assert!((measured[i] - q[i]).abs() < 1e-5);
                 }
                 let guard = CollisionGuard::new(w.model());
-                let base = w.robot_origin().pose;
+                let base = *w.robot_origin().pose();
                 let boxes = guard.posed_boxes(&q);
                 let colliders = w.collider_poses();
                 prop_assert_eq!(boxes.len(), colliders.len());

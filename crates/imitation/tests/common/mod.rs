@@ -194,7 +194,7 @@ impl Session {
     pub fn attempt(
         &mut self,
         start: State,
-        outcome: impl FnOnce(u32) -> State,
+        outcome: impl FnOnce(vocabulary::ActionId) -> State,
     ) -> (Option<imitation::bayes_selector::Decision>, Vec<Output>) {
         let out = self.robot(start);
         let decision = out.iter().find_map(|o| match o {

@@ -5,11 +5,12 @@
 //! bit for bit. The raw channels keep the exact bytes either way; replay uses only those.
 
 use serde_json::{Value, json};
+use vocabulary::Selection;
 
 use crate::messages::{
     CommandMode, Decision, Event, EventKind, ForwardModel, JOINT_NAMES, LinkPose, MAX_ACTIONS,
     Mode, ModelUpdate, NONE_ID, ObjectPose, Origin, RECOGNITION_NOVEL, RecognitionPosterior,
-    RetargetedPose, RobotCommand, Selection, UpdateKind, WorldState,
+    RetargetedPose, RobotCommand, UpdateKind, WorldState,
 };
 
 /// A robot collision box drawn in the `foxglove.SceneUpdate` channel (paper Fig. 6).
@@ -283,7 +284,8 @@ pub fn decision(d: &Decision) -> Value {
         "action_id": id_or_null(d.action_id),
         "selection": match Selection::from_code(d.selection) {
             Some(Selection::Map) => "map".to_string(),
-            Some(Selection::Sampled) => "sampled".to_string(),
+            // The value other tools read since the first recordings (not `Selection::name`).
+            Some(Selection::Sample) => "sampled".to_string(),
             _ => format!("unknown({})", d.selection),
         },
         "candidates": candidates,

@@ -51,7 +51,7 @@ pub(crate) fn robot_lifted(r: &PlaybackResult) -> bool {
 
 /// The box's displacement in the teacher's base frame (metres, unscaled), start → end.
 pub(crate) fn teacher_displacement(teacher: &Teacher, demo: &Demonstration) -> [f64; 3] {
-    let base = teacher.origin().pose;
+    let base = *teacher.origin().pose();
     let a = (base.inverse() * demo.object_start()).translation.vector;
     let b = (base.inverse() * demo.object_end()).translation.vector;
     [b.x - a.x, b.y - a.y, b.z - a.z]
