@@ -6,7 +6,6 @@ mod cluster;
 mod eval;
 mod experiment;
 mod mimic;
-mod nodes;
 mod session;
 
 use clap::{Parser, Subcommand};

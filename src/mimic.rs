@@ -23,8 +23,9 @@ use retarget::{Bvh, MappingConfig};
 use serde::Serialize;
 use sim::{CollisionGuard, LinkId};
 
-use crate::nodes::{self, Pace, RunConfig, SOURCE_TEACHER, SourceSpec};
-use crate::session::{self, Observer};
+use runtime::{Observer, Pace, RunConfig, SOURCE_TEACHER, Shared, SourceSpec};
+
+use crate::session;
 
 /// Arguments of `hoapimit mimic`.
 #[derive(Debug, clap::Args)]
@@ -106,13 +107,15 @@ struct Collected {
 /// The collector: subscribes to the retargeted poses and robot commands, says ready, and
 /// keeps everything until it is stopped (after the learner), then drains what is queued.
 fn collector(ctx: &NodeContext, out: &Mutex<Option<Collected>>) -> pipeline::Result<()> {
+    // The readiness port first: it outlives the subscribers (a signal is sent from its memory).
+    let ready = runtime::Ready::new(ctx)?;
     // Queues of the bus's full size (512 samples, 4.3 s at 120 Hz): in fast mode the source
     // runs at most FLOW_WINDOW ticks ahead of the learner, so they never fill.
     let n = ctx.bus().config().subscriber_buffer;
     let poses: Subscriber<RetargetedPose> = ctx.subscriber_with(ctx.bus().config().wait_mode, n)?;
     let commands: Subscriber<RobotCommand> =
         ctx.subscriber_with(ctx.bus().config().wait_mode, n)?;
-    nodes::signal_ready(ctx.name()).map_err(|e| nodes::as_pipeline_error(ctx, e))?;
+    ready.signal()?;
     let mut got = Collected::default();
     let drain = |got: &mut Collected| -> pipeline::Result<()> {
         poses.drain(|p| {
@@ -213,7 +216,7 @@ pub(crate) fn run(args: &MimicArgs) -> Result<()> {
     check_mapping(args.mapping.as_deref())?;
     let dt = bvh.frame_time();
     // Refuses files faster than the pipeline's tick before anything starts.
-    crate::nodes::source::mimic_ticks(dt, bvh.num_frames(), &args.bvh)?;
+    runtime::mimic_ticks(dt, bvh.num_frames(), &args.bvh)?;
     let prefix = session::unique_prefix(&args.prefix);
     let realtime = !args.fast;
     let run = RunConfig {
@@ -239,7 +242,15 @@ pub(crate) fn run(args: &MimicArgs) -> Result<()> {
         body: Box::new(move |ctx| collector(ctx, &sink)),
     };
     let start = session::wall();
-    let report = session::execute_with(&run, &prefix, args.processes, None, vec![observer], true)?;
+    let report = session::execute_with(
+        &run,
+        &prefix,
+        args.processes,
+        None,
+        vec![observer],
+        Arc::new(Shared::default()),
+        true,
+    )?;
     let wall_s = start.elapsed().as_secs_f64();
     let collected = collected
         .lock()

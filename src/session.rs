@@ -1,21 +1,19 @@
 //! `hoapimit session | watch | imitate | replay | node`: the real-time pipeline of Fig. 1 run
-//! end to end — the nodes of [`crate::nodes`] as threads of this process (default) or as
+//! end to end — the nodes of the `runtime` crate as threads of this process (default) or as
 //! `hoapimit node NAME` processes, supervised, with a one-screen summary at the end.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+
+use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use pipeline::{Bus, BusConfig, NodeContext, NodeHandle, NodeStatus, Supervisor};
+use runtime::{
+    KeyLog, Launch, LearnerReport, META_RUN, NodeName, Observer, Pace, Progress, RunConfig,
+    RunMeta, Shared, SourceSpec, Step,
+};
 use serde::Serialize;
 use sim::ActionKind;
-
-use crate::nodes::learner::{ATTEMPTS, FRAMES, LearnerReport};
-use crate::nodes::{self, META_RUN, NODE_NAMES, Pace, RunConfig, RunMeta, SourceSpec, Step};
-
-/// Environment variable carrying a child node's [`RunConfig`] as JSON.
-const ENV_RUN: &str = "HOAPIMIT_RUN";
 
 /// Options every pipeline command shares.
 #[derive(Debug, Clone, clap::Args)]
@@ -186,7 +184,7 @@ pub(crate) fn kinds(steps: &[Step]) -> Vec<ActionKind> {
 pub(crate) fn unique_prefix(given: &Option<String>) -> String {
     given
         .clone()
-        .unwrap_or_else(|| BusConfig::unique_prefix("hoapimit"))
+        .unwrap_or_else(|| pipeline::BusConfig::unique_prefix("hoapimit"))
 }
 
 pub(crate) fn run_dir(prefix: &str) -> Result<PathBuf> {
@@ -198,188 +196,70 @@ pub(crate) fn run_dir(prefix: &str) -> Result<PathBuf> {
     Ok(dir)
 }
 
-fn status_text(s: &NodeStatus) -> String {
-    match s {
-        NodeStatus::Failed(d) => format!("failed: {d}"),
-        NodeStatus::Killed(d) => format!("was killed ({d})"),
-        NodeStatus::Finished => "finished".into(),
-        other => format!("{other:?}"),
-    }
-}
-
-/// A node of this process that only watches the run (e.g. `mimic`'s collector): started as
-/// a thread after the pipeline's consumers and before the source, like them it must signal
-/// ready (through [`nodes::with_ready`] / [`nodes::mark_ready`], or its own
-/// `NodeContext::ready_port`), and it is stopped with the recorder, after the learner.
-pub(crate) struct Observer {
-    pub(crate) name: &'static str,
-    pub(crate) body: ObserverBody,
-}
-
-/// The body of an [`Observer`], run once on its own thread.
-pub(crate) type ObserverBody = Box<dyn FnOnce(&NodeContext) -> pipeline::Result<()> + Send>;
-
-/// Runs the nodes of `run` on a bus under `prefix` until the learner's stop rule fires.
+/// Runs the nodes of `run` on a bus under `prefix` until the learner's stop rule fires,
+/// showing a progress bar of `bar_len` robot attempts (or a spinner of teacher frames).
 pub(crate) fn execute(
     run: &RunConfig,
     prefix: &str,
     processes: bool,
     bar_len: Option<u64>,
 ) -> Result<LearnerReport> {
-    execute_with(run, prefix, processes, bar_len, Vec::new(), true)
+    execute_with(
+        run,
+        prefix,
+        processes,
+        bar_len,
+        Vec::new(),
+        Arc::new(Shared::default()),
+        true,
+    )
 }
 
-/// [`execute`] with observer nodes in this process.
+/// The command that starts node `name` as a `hoapimit node NAME` process.
+fn node_process(name: NodeName) -> Result<std::process::Command> {
+    let exe = std::env::current_exe().context("locating the hoapimit executable")?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(["node", name.as_str()]);
+    Ok(cmd)
+}
+
+/// [`execute`] with observer nodes in this process and the run's shared state; `progress`
+/// false hides the bar (the interactive status line owns the terminal).
 pub(crate) fn execute_with(
     run: &RunConfig,
     prefix: &str,
     processes: bool,
     bar_len: Option<u64>,
     observers: Vec<Observer>,
+    shared: Arc<Shared>,
     progress: bool,
 ) -> Result<LearnerReport> {
-    let bus = Bus::new(BusConfig::new(prefix))?;
-    if !bus.startup_cleanup().is_empty() {
-        eprintln!("{}", bus.startup_cleanup());
-    }
-    let sup = Supervisor::new(bus.clone());
-    let registry = nodes::registry(run.clone());
-    let run_json = serde_json::to_string(run)?;
-    let spawn = |name: &str| -> Result<NodeHandle> {
-        // The interactive source reads the keys of this process's terminal: always a thread.
-        let keys_here = name == "source" && matches!(run.source, SourceSpec::Interactive { .. });
-        if processes && !keys_here {
-            let exe = std::env::current_exe().context("locating the hoapimit executable")?;
-            let mut cmd = std::process::Command::new(exe);
-            cmd.args(["node", name]).env(ENV_RUN, &run_json);
-            Ok(sup.spawn_process(name, cmd)?)
-        } else {
-            Ok(sup.spawn_registered(&registry, name)?)
-        }
-    };
-    let mut handles: Vec<NodeHandle> = Vec::new();
-    let mut observers = observers;
-    let observer_names: Vec<&'static str> = observers.iter().map(|o| o.name).collect();
-    let result = (|| -> Result<()> {
-        // The handshake: subscribed before any node starts, so no "ready" can be missed.
-        let mut watch = bus.ready_watch()?;
-        // Everyone subscribes before the source publishes its first frame.
-        for name in NODE_NAMES {
-            if name == "recorder" && run.record.is_none() {
-                continue;
-            }
-            if name == "source" {
-                for o in observers.drain(..) {
-                    let body = o.body;
-                    handles.push(
-                        sup.spawn_thread(o.name, move |ctx| nodes::with_ready(ctx, || body(ctx)))?,
-                    );
-                }
-                wait_ready(&mut watch, &mut handles)?;
-            }
-            handles.push(spawn(name)?);
-        }
-        monitor(&mut handles, processes, bar_len, progress)
-    })();
-    // Stop the rest (the learner has finished): the recorder and the observers last, so they
-    // drain everything.
-    let mut stop_errors = Vec::new();
-    handles.sort_by_key(|h| h.name() == "recorder" || observer_names.contains(&h.name()));
-    for h in handles {
-        let name = h.name().to_string();
-        if let Err(e) = h.stop(Duration::from_secs(30)) {
-            stop_errors.push(format!("{name}: {e}"));
-        }
-    }
-    let _ = bus.retire();
-    result?;
-    if !stop_errors.is_empty() {
-        bail!("stopping the nodes: {}", stop_errors.join("; "));
-    }
-    let path = run.report_path();
-    let bytes = nodes::read_file(&path)?;
-    let report: LearnerReport = serde_json::from_slice(&bytes)
-        .with_context(|| format!("reading the learner's report {}", path.display()))?;
-    let _ = std::fs::remove_dir_all(&run.run_dir);
-    Ok(report)
-}
-
-fn check_alive(handles: &mut [NodeHandle]) -> Result<()> {
-    for h in handles.iter_mut() {
-        let s = h.status()?;
-        if matches!(s, NodeStatus::Failed(_) | NodeStatus::Killed(_))
-            || (s == NodeStatus::Finished && h.name() != "learner")
-        {
-            bail!(
-                "node {:?}{} {}; the run stops (the others are stopped, their shared memory \
-                 is released; a rerun needs no cleanup)",
-                h.name(),
-                h.pid().map(|p| format!(" (pid {p})")).unwrap_or_default(),
-                status_text(&s)
-            );
-        }
-    }
-    Ok(())
-}
-
-/// Waits until every started node has signalled ready over iceoryx2, checking between
-/// signals that none died (a dead node never signals).
-fn wait_ready(watch: &mut pipeline::ReadyWatch, handles: &mut [NodeHandle]) -> Result<()> {
-    const LIMIT: Duration = Duration::from_secs(60);
-    let start = wall();
-    loop {
-        check_alive(handles)?;
-        let names: Vec<&str> = handles.iter().map(|h| h.name()).collect();
-        let pending = watch.pending(&names)?;
-        if pending.is_empty() {
-            return Ok(());
-        }
-        if start.elapsed() > LIMIT {
-            bail!(
-                "node(s) {} did not signal ready within {} s",
-                pending.join(", "),
-                LIMIT.as_secs()
-            );
-        }
-        // Wakes on the next signal; the timeout only bounds the time between liveness checks.
-        watch.wait(Duration::from_millis(20))?;
-    }
-}
-
-fn monitor(
-    handles: &mut [NodeHandle],
-    processes: bool,
-    bar_len: Option<u64>,
-    progress: bool,
-) -> Result<()> {
     let bar = match (progress, processes, bar_len) {
-        // The interactive status line owns the terminal.
         (false, ..) => indicatif::ProgressBar::hidden(),
         (true, false, Some(n)) => indicatif::ProgressBar::new(n).with_message("robot attempts"),
         _ => indicatif::ProgressBar::new_spinner().with_message("teacher frames"),
     };
-    let start_attempts = ATTEMPTS.load(std::sync::atomic::Ordering::Relaxed);
-    let start_frames = FRAMES.load(std::sync::atomic::Ordering::Relaxed);
-    loop {
-        for h in handles.iter_mut() {
-            if h.name() == "learner" && h.status()? == NodeStatus::Finished {
-                bar.finish_and_clear();
-                return Ok(());
-            }
-        }
-        if let Err(e) = check_alive(handles) {
-            bar.abandon();
-            return Err(e);
-        }
-        let attempts = ATTEMPTS.load(std::sync::atomic::Ordering::Relaxed) - start_attempts;
-        let frames = FRAMES.load(std::sync::atomic::Ordering::Relaxed) - start_frames;
-        if bar_len.is_some() {
-            bar.set_position(attempts);
+    let mut on_progress = |p: &Progress| {
+        bar.set_position(if bar_len.is_some() {
+            p.attempts()
         } else {
-            bar.set_position(frames);
-        }
-        std::thread::sleep(Duration::from_millis(20));
+            p.frames()
+        });
+    };
+    let launch = Launch {
+        prefix,
+        processes: processes.then_some(&node_process as runtime::ProcessCommand<'_>),
+        observers,
+        shared,
+        on_progress: &mut on_progress,
+    };
+    let report = runtime::execute(run, launch);
+    if report.is_ok() {
+        bar.finish_and_clear();
+    } else {
+        bar.abandon();
     }
+    report
 }
 
 /// What the summary says about one action.
@@ -393,7 +273,7 @@ struct ActionLine {
     n_robot: u64,
     attempts: u32,
     successes: u32,
-    forward_model: String,
+    forward_model: runtime::ForwardModelSource,
 }
 
 /// The end-of-run summary.
@@ -410,8 +290,8 @@ struct Summary {
     success_rate: Option<f64>,
     /// First iteration whose action differs from iteration 1's.
     switch_iteration: Option<u32>,
-    iterations: Vec<nodes::learner::IterationRow>,
-    segments: Vec<nodes::learner::SegmentRow>,
+    iterations: Vec<runtime::IterationRow>,
+    segments: Vec<runtime::SegmentRow>,
     stopped_by: String,
     rejected_inputs: u64,
     lost: BTreeMap<String, u64>,
@@ -447,7 +327,7 @@ fn summarise(
             n_robot: a.n_robot,
             attempts: a.attempts,
             successes: a.successes,
-            forward_model: nodes::learner::forward_name(a.last_forward).into(),
+            forward_model: a.last_forward.into(),
         })
         .collect();
     let it = &report.iterations;
@@ -469,7 +349,7 @@ fn summarise(
         switch_iteration,
         iterations: report.iterations,
         segments: report.segments,
-        stopped_by: report.stopped_by,
+        stopped_by: report.stopped_by.to_string(),
         rejected_inputs: report.rejected_inputs,
         lost: report.lost,
         notes: report.notes,
@@ -506,7 +386,7 @@ fn print(s: &Summary, json: bool) -> Result<()> {
             a.n_robot,
             a.attempts,
             a.successes,
-            a.forward_model
+            a.forward_model.paper_name()
         );
     }
     if let Some(g) = s.goal {
@@ -530,7 +410,7 @@ fn print(s: &Summary, json: bool) -> Result<()> {
                 "  {:>4}  {:>6}  {:<5} {:>4} {:>4}  {:>8.3}  {:>10.3}  {:>6.3}  {}",
                 r.iteration,
                 r.action,
-                r.forward_model,
+                r.forward_model.paper_name(),
                 r.n_human,
                 r.n_robot,
                 r.log_prior,
@@ -573,6 +453,7 @@ struct Plan {
 
 fn go(common: &PipelineArgs, mut plan: Plan, script: &[ActionKind]) -> Result<()> {
     let mut keys = None;
+    let mut shared = Arc::new(Shared::default());
     if common.interactive {
         let mode = if plan.command == "imitate" {
             imitation::Mode::Imitate
@@ -588,7 +469,10 @@ fn go(common: &PipelineArgs, mut plan: Plan, script: &[ActionKind]) -> Result<()
         };
         plan.stop_on_idle = true;
         plan.bar = None;
-        keys = Some(terminal::Keys::start()?);
+        let (k, rx) = terminal::Keys::start()?;
+        let status: Option<runtime::StatusLine> = k.tty().then(|| Box::new(status_line) as _);
+        shared = Arc::new(Shared::interactive(rx, status));
+        keys = Some(k);
     }
     let prefix = unique_prefix(&common.prefix);
     let run = RunConfig {
@@ -611,13 +495,14 @@ fn go(common: &PipelineArgs, mut plan: Plan, script: &[ActionKind]) -> Result<()
         common.processes,
         plan.bar,
         Vec::new(),
+        Arc::clone(&shared),
         progress,
     );
     let script: Vec<ActionKind> = match keys {
         Some(k) => {
             // Restores the terminal, and names a bad line of a key script.
             k.finish()?;
-            let log = nodes::source::key_log();
+            let log = shared.key_log();
             // Demonstrations line up with segments only when no segment was keyed by hand.
             if log.manual_segments == 0 {
                 log.demos
@@ -637,6 +522,22 @@ fn go(common: &PipelineArgs, mut plan: Plan, script: &[ActionKind]) -> Result<()
     print(&s, common.json)
 }
 
+/// Redraws the interactive status line on stderr after a key.
+fn status_line(log: &KeyLog) {
+    let mode = log
+        .mode
+        .map_or("—".to_string(), |m| format!("{m:?}").to_lowercase());
+    // Raw mode: return to the line start and clear it; no newline. Short enough for one line
+    // of an 80-column terminal (a wrapped line cannot be cleared); the full key map was
+    // printed at the start.
+    eprint!(
+        "\r\x1b[2K[{mode}] demos {} · manual segments {}{} · keys 1 2 f l r s g w i m . q",
+        log.demos.len(),
+        log.manual_segments,
+        if log.segment_open { " (open)" } else { "" },
+    );
+}
+
 /// The teacher's keys from standard input: single key presses on a terminal (no echo, no
 /// line buffering: `stty`, restored at the end), one key per line otherwise.
 mod terminal {
@@ -647,7 +548,7 @@ mod terminal {
 
     use anyhow::{Context, Result, bail};
 
-    use crate::nodes::source::{self, KEY_HELP, Key};
+    use runtime::{KEY_HELP, Key};
 
     /// The running key reader.
     pub(super) struct Keys {
@@ -672,7 +573,7 @@ mod terminal {
 
     impl Keys {
         /// Starts reading keys into the interactive source of this process.
-        pub(super) fn start() -> Result<Self> {
+        pub(super) fn start() -> Result<(Self, mpsc::Receiver<Key>)> {
             let (tx, rx) = mpsc::channel();
             let error = Arc::new(Mutex::new(None));
             let saved = if std::io::stdin().is_terminal() {
@@ -693,7 +594,6 @@ mod terminal {
                 None
             };
             let tty = saved.is_some();
-            source::install_keys(rx, tty);
             let bad = error.clone();
             std::thread::Builder::new()
                 .name("keys".into())
@@ -706,7 +606,12 @@ mod terminal {
                     // Dropping the sender is end of input: the source presses q.
                 })
                 .context("starting the key reader")?;
-            Ok(Self { saved, error })
+            Ok((Self { saved, error }, rx))
+        }
+
+        /// Whether keys come from a terminal in raw mode (a status line can be redrawn).
+        pub(super) fn tty(&self) -> bool {
+            self.saved.is_some()
         }
 
         /// Restores the terminal; fails if a line of a key script was not a key.
@@ -839,7 +744,7 @@ pub(crate) fn imitate(args: &ImitateArgs) -> Result<()> {
 fn read_meta(log: &Path) -> Result<RunMeta> {
     // Checks every CRC first: a corrupt or truncated log is an error naming the file.
     pipeline::record::LogReader::open(log)?.read_all()?;
-    let bytes = nodes::read_file(log)?;
+    let bytes = std::fs::read(log).with_context(|| format!("reading {}", log.display()))?;
     let reader = pipeline::mcap::read::LinearReader::new(&bytes)
         .with_context(|| format!("{}: not a readable MCAP file", log.display()))?;
     for record in reader {
@@ -907,20 +812,5 @@ pub(crate) fn replay(args: &ReplayArgs) -> Result<()> {
 
 /// `hoapimit node NAME`: one node of a run, started by a supervisor.
 pub(crate) fn node(args: &NodeArgs) -> Result<()> {
-    let json = std::env::var(ENV_RUN).with_context(|| {
-        format!("{ENV_RUN} is not set: `hoapimit node` is started by a pipeline run")
-    })?;
-    let run: RunConfig =
-        serde_json::from_str(&json).with_context(|| format!("parsing {ENV_RUN}"))?;
-    if std::env::var(pipeline::node::ENV_NODE).ok().as_deref() != Some(args.name.as_str()) {
-        bail!(
-            "{} must name the node {:?}: `hoapimit node` is started by a pipeline run",
-            pipeline::node::ENV_NODE,
-            args.name
-        );
-    }
-    match pipeline::child_main(&nodes::registry(run)) {
-        Some(r) => Ok(r?),
-        None => bail!("{} is not set", pipeline::node::ENV_NODE),
-    }
+    runtime::child_main(&args.name)
 }

@@ -173,7 +173,7 @@ fn watch_then_imitate_in_separate_processes_continues_the_same_database() {
             r["n_human"].as_u64().unwrap(),
             r["n_robot"].as_u64().unwrap(),
         );
-        let expected = if nh >= nr { "P_h" } else { "P_r" };
+        let expected = if nh >= nr { "human" } else { "robot" };
         assert_eq!(r["forward_model"], expected, "{r}");
     }
     // The prior favours the action demonstrated most; the robot's small hand fails with it

@@ -12,7 +12,7 @@ use sim::ActionKind;
 
 use super::plot::{self, PathsFigure, StatePath};
 use super::{Common, Spread, demo_seed, run_pipeline, shuffle};
-use crate::nodes::Step;
+use runtime::Step;
 
 /// Factors on each instructor's own pace: a slower and a quicker demonstration.
 pub(crate) const SPEEDS: [f64; 2] = [0.85, 1.15];

@@ -10,9 +10,9 @@ use sim::ActionKind;
 
 use super::plot::{self, BarPanel, BarsFigure, Curve, CurvesFigure, ForwardMapFigure, XyMap};
 use super::{Common, Outcome, Spread, demo_seed, demonstrated, majority, run_pipeline, shuffle};
-use crate::nodes::Step;
-use crate::nodes::learner::IterationRow;
 use imitation::bayes_selector::sparse_histogram::DimKind;
+use runtime::Step;
+use runtime::{ForwardModelSource, IterationRow};
 
 /// Demonstrations the teacher gives.
 pub(crate) const DEMOS: usize = 25;
@@ -62,7 +62,7 @@ pub(crate) struct Term {
     pub(crate) action: u32,
     pub(crate) log_prior: f64,
     pub(crate) log_forward: f64,
-    pub(crate) forward_model: String,
+    pub(crate) forward_model: ForwardModelSource,
 }
 
 /// One robot attempt, in the JSON shape plus the breakdown of every action.
@@ -72,7 +72,7 @@ pub(crate) struct Iteration {
     pub(crate) action: u32,
     /// Hands of the scripted action most of the chosen HMM's demonstrations were.
     pub(crate) hands: Option<u8>,
-    pub(crate) forward_model: String,
+    pub(crate) forward_model: ForwardModelSource,
     pub(crate) log_prior: f64,
     pub(crate) log_forward: f64,
     pub(crate) success: bool,
@@ -119,22 +119,12 @@ pub(crate) struct LiftResult {
     pub(crate) sim_s: f64,
 }
 
-/// "human" / "robot" / "none" for the learner's "P_h" / "P_r" / "none".
-fn model_name(learner_name: &str) -> String {
-    match learner_name {
-        "P_h" => "human",
-        "P_r" => "robot",
-        other => other,
-    }
-    .into()
-}
-
 fn iteration_row(r: &IterationRow, hands: &BTreeMap<u32, Option<u8>>) -> Iteration {
     Iteration {
         i: r.iteration,
         action: r.action,
         hands: hands.get(&r.action).copied().flatten(),
-        forward_model: model_name(&r.forward_model),
+        forward_model: r.forward_model,
         log_prior: r.log_prior,
         log_forward: r.log_forward,
         success: r.success,
@@ -148,7 +138,7 @@ fn iteration_row(r: &IterationRow, hands: &BTreeMap<u32, Option<u8>>) -> Iterati
                 action: s.action,
                 log_prior: s.log_prior,
                 log_forward: s.log_forward,
-                forward_model: model_name(&s.forward_model),
+                forward_model: s.forward_model,
             })
             .collect(),
     }
@@ -200,7 +190,9 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<LiftResult> {
     let robot_model_from = one.and_then(|a| {
         iterations
             .iter()
-            .find(|it| score_of(it, a).is_some_and(|t| t.forward_model == "robot"))
+            .find(|it| {
+                score_of(it, a).is_some_and(|t| t.forward_model == ForwardModelSource::Robot)
+            })
             .map(|it| it.i)
     });
     let actions: Vec<LiftAction> = by_action
@@ -508,7 +500,7 @@ mod tests {
             i,
             action: 0,
             hands,
-            forward_model: "human".into(),
+            forward_model: ForwardModelSource::Human,
             log_prior: -1.0,
             log_forward: -1.0,
             success: false,

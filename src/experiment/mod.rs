@@ -17,9 +17,9 @@ use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use sim::ActionKind;
 
-use crate::nodes::learner::LearnerReport;
-use crate::nodes::{Pace, RunConfig, SourceSpec, Step};
 use crate::session;
+use runtime::LearnerReport;
+use runtime::{Pace, RunConfig, SourceSpec, Step};
 
 /// Arguments of `hoapimit experiment`.
 #[derive(Debug, clap::Args)]

@@ -24,8 +24,8 @@ use sim::ActionKind;
 
 use super::plot::{self, Figure};
 use super::{Common, Outcome, Spread, demo_seed, run_pipeline_with};
-use crate::nodes::Step;
-use crate::nodes::learner::IterationRow;
+use runtime::Step;
+use runtime::{ForwardModelSource, IterationRow};
 
 /// Pairs the teacher shows: a push to the left from the start, then a push forward from
 /// where it left the box (start → pushed aside → goal).
@@ -135,7 +135,7 @@ pub(crate) struct Attempt {
     pub(crate) reached_target: bool,
     /// The end state lies in the final goal.
     pub(crate) success: bool,
-    pub(crate) forward_model: String,
+    pub(crate) forward_model: ForwardModelSource,
     pub(crate) log_prior: f64,
     pub(crate) log_forward: f64,
     /// Box position at the start and the end, cm [X, Y, Z] (O_r).
@@ -197,15 +197,6 @@ pub(crate) struct MultistepResult {
 
 fn cm(s: &[f64; 9]) -> [f64; 3] {
     [100.0 * s[0], 100.0 * s[1], 100.0 * s[2]]
-}
-
-fn model_name(learner_name: &str) -> String {
-    match learner_name {
-        "P_h" => "human",
-        "P_r" => "robot",
-        other => other,
-    }
-    .into()
 }
 
 fn collapse_name(c: Collapse) -> &'static str {
@@ -293,7 +284,7 @@ fn attempt_row(
         target: target_row(r.target.as_ref(), grid),
         reached_target: r.reached_target,
         success: r.success,
-        forward_model: model_name(&r.forward_model),
+        forward_model: r.forward_model,
         log_prior: r.log_prior,
         log_forward: r.log_forward,
         start_cm: cm(&r.s_start),

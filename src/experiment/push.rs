@@ -12,8 +12,8 @@ use sim::ActionKind;
 use super::plot::{self, ForwardMapFigure, XyMap};
 use super::{Common, Spread, demo_seed, demonstrated, run_pipeline, shuffle, spread};
 use crate::eval;
-use crate::nodes::Step;
 use imitation::bayes_selector::sparse_histogram;
+use runtime::Step;
 
 /// Pushes of each kind.
 pub(crate) const PER_KIND: usize = 30;

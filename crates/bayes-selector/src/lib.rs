@@ -24,6 +24,7 @@
 //! ```
 //! use bayes_selector::{BayesSelector, ForwardSource, Goal, GoalKey, SelectorConfig};
 //! use bayes_selector::sparse_histogram::Discretizer;
+//! use vocabulary::ActionId;
 //!
 //! # fn main() -> bayes_selector::Result<()> {
 //! // Box height only, 5 cm bins; the goal is "held at chest height", 25–35 cm.
@@ -33,18 +34,19 @@
 //! let (table, lifted) = ([0.0], [0.30]);
 //!
 //! // Watching: the teacher lifts with one hand (action 1) twice, two hands (action 2) once.
-//! for a in [1, 1, 2] {
+//! let (one_hand, two_hands) = (ActionId(1), ActionId(2));
+//! for a in [one_hand, one_hand, two_hands] {
 //!     sel.observe_demonstration(a, &table, &lifted, GoalKey::Id(0))?;
 //! }
-//! assert_eq!(sel.select(&table, &goal)?.action, 1);
+//! assert_eq!(sel.select(&table, &goal)?.action, one_hand);
 //!
 //! // Imitating: the one-hand lift keeps failing; once n_r(1) > n_h(1), P_r takes over.
 //! for _ in 0..3 {
-//!     sel.observe_robot(1, &table, &table)?;
+//!     sel.observe_robot(one_hand, &table, &table)?;
 //! }
 //! let d = sel.select(&table, &goal)?;
-//! assert_eq!(d.score(1).map(|s| s.forward_source), Some(Some(ForwardSource::Robot)));
-//! assert_eq!(d.action, 2);
+//! assert_eq!(d.score(one_hand).map(|s| s.forward_source), Some(Some(ForwardSource::Robot)));
+//! assert_eq!(d.action, two_hands);
 //! # Ok(())
 //! # }
 //! ```

@@ -6,8 +6,7 @@
 //! on it, see [`super`]). In fast mode the source waits whenever it is [`FLOW_WINDOW`] ticks
 //! ahead of the learner's latest robot command; in real time it never waits for anyone.
 
-use std::sync::Mutex;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError};
+use std::sync::mpsc::{RecvTimeoutError, TryRecvError};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
@@ -18,13 +17,15 @@ use pipeline::{
 };
 use sim::{Action, ActionKind, Instructor, Teacher};
 
-use super::{
-    FAST_EPOCH_NS, FLOW_WINDOW, Pace, RunConfig, SOURCE_TEACHER, SourceSpec, Step, mark_ready,
-    object_in_vicon, wait_until,
+use super::Env;
+use crate::run::{
+    FAST_EPOCH_NS, FLOW_WINDOW, Pace, RunConfig, SOURCE_TEACHER, SourceSpec, Step, object_in_vicon,
+    wait_until,
 };
+use crate::shared::Shared;
 
 /// Converts the learner's mode to its wire code.
-pub(crate) fn wire_mode(m: imitation::Mode) -> WireMode {
+pub(super) fn wire_mode(m: imitation::Mode) -> WireMode {
     match m {
         imitation::Mode::Idle => WireMode::Idle,
         imitation::Mode::Mimic => WireMode::Mimic,
@@ -84,7 +85,8 @@ impl Emitter<'_> {
 }
 
 /// Runs the source until its script is over and then streams idle frames until stopped.
-pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
+pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
+    let run = &env.run;
     let fast = run.pace == Pace::Fast;
     // Tick 0: a fixed virtual epoch in fast mode (reproducible), now in real time.
     let t0 = if fast {
@@ -109,13 +111,13 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
         fast,
         learner_ns: t0,
     };
-    mark_ready(run, ctx.name())?;
+    env.mark_ready(ctx.name())?;
     match &run.source {
         SourceSpec::Teacher(steps) => teacher(&mut out, run, steps),
         SourceSpec::Bvh { path, .. } => bvh(&mut out, path),
         SourceSpec::Replay(path) => replay(&mut out, path),
         SourceSpec::Mimic { path, .. } => mimic(&mut out, path),
-        SourceSpec::Interactive { mode } => interactive(&mut out, run, *mode),
+        SourceSpec::Interactive { mode } => interactive(&mut out, run, &env.shared, *mode),
     }
 }
 
@@ -291,7 +293,7 @@ fn replay(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
 /// when the file runs at the pipeline's 120 Hz (within 1 %: files round their frame time),
 /// otherwise frame i at the tick nearest its time. Files faster than 120 Hz would need two
 /// frames on one tick, which would leave one without a robot command: refused.
-pub(crate) fn mimic_ticks(dt_s: f64, frames: usize, path: &std::path::Path) -> Result<Vec<u64>> {
+pub fn mimic_ticks(dt_s: f64, frames: usize, path: &std::path::Path) -> Result<Vec<u64>> {
     let period = FRAME_PERIOD_NS as f64 * 1e-9;
     if !(dt_s.is_finite() && dt_s > 0.0) {
         bail!(
@@ -362,7 +364,7 @@ fn mimic(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
 /// A key the human teacher presses in interactive mode (in the paper "the human presses
 /// keys" to start and stop a demonstration, capture the goal and switch modes, §II-A, §IV).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Key {
+pub enum Key {
     /// The simulated teacher demonstrates this action, with the start and stop keys around
     /// it unless a manual segment is open.
     Demo(ActionKind),
@@ -380,13 +382,13 @@ pub(crate) enum Key {
 }
 
 /// The key map, as the help line shows it.
-pub(crate) const KEY_HELP: &str = "1 one-hand lift · 2 two-hand lift · f/l/r push \
+pub const KEY_HELP: &str = "1 one-hand lift · 2 two-hand lift · f/l/r push \
      forward/left/right · s segment start/stop · g goal · w watch · i imitate · m mimic · \
      . wait 1 s · q quit";
 
 impl Key {
     /// The key bound to `c`, if any.
-    pub(crate) fn from_char(c: char) -> Option<Self> {
+    pub fn from_char(c: char) -> Option<Self> {
         Some(match c {
             '1' => Key::Demo(ActionKind::LiftOneHand),
             '2' => Key::Demo(ActionKind::LiftTwoHands),
@@ -407,60 +409,17 @@ impl Key {
 
 /// What the interactive teacher has done so far, for the status line and the summary.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub(crate) struct KeyLog {
+pub struct KeyLog {
     /// Every demonstration bracketed by its own start/stop keys, in order.
-    pub(crate) demos: Vec<ActionKind>,
+    pub demos: Vec<ActionKind>,
     /// Segments started and stopped by hand.
-    pub(crate) manual_segments: usize,
+    pub manual_segments: usize,
     /// Keys applied.
-    pub(crate) keys: usize,
+    pub keys: usize,
     /// The mode last pressed.
-    pub(crate) mode: Option<imitation::Mode>,
+    pub mode: Option<imitation::Mode>,
     /// Whether a manual segment is open.
-    pub(crate) segment_open: bool,
-}
-
-/// The keys of this process's terminal, handed to its interactive source thread.
-static KEYS: Mutex<Option<Receiver<Key>>> = Mutex::new(None);
-/// What the interactive source did (read by the command after the run).
-static KEY_LOG: Mutex<Option<KeyLog>> = Mutex::new(None);
-/// Whether to redraw a status line on stderr after each key (a terminal is attached).
-static STATUS_LINE: Mutex<bool> = Mutex::new(false);
-
-/// Hands the key stream to the next interactive source of this process.
-pub(crate) fn install_keys(keys: Receiver<Key>, status_line: bool) {
-    *KEYS.lock().unwrap_or_else(|e| e.into_inner()) = Some(keys);
-    *STATUS_LINE.lock().unwrap_or_else(|e| e.into_inner()) = status_line;
-    *KEY_LOG.lock().unwrap_or_else(|e| e.into_inner()) = Some(KeyLog::default());
-}
-
-/// What the interactive source did in this process's last run.
-pub(crate) fn key_log() -> KeyLog {
-    KEY_LOG
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .clone()
-        .unwrap_or_default()
-}
-
-fn update_log(f: impl FnOnce(&mut KeyLog)) {
-    let mut guard = KEY_LOG.lock().unwrap_or_else(|e| e.into_inner());
-    let log = guard.get_or_insert_with(KeyLog::default);
-    f(log);
-    if *STATUS_LINE.lock().unwrap_or_else(|e| e.into_inner()) {
-        let mode = log
-            .mode
-            .map_or("—".to_string(), |m| format!("{m:?}").to_lowercase());
-        // Raw mode: return to the line start and clear it; no newline.
-        // Short enough for one line of an 80-column terminal (a wrapped line cannot be
-        // cleared); the full key map was printed at the start.
-        eprint!(
-            "\r\x1b[2K[{mode}] demos {} · manual segments {}{} · keys 1 2 f l r s g w i m . q",
-            log.demos.len(),
-            log.manual_segments,
-            if log.segment_open { " (open)" } else { "" },
-        );
-    }
+    pub segment_open: bool,
 }
 
 /// Frames the teacher stands at rest, box put back, before each demonstration (as in the
@@ -470,11 +429,14 @@ const REST_BEFORE_DEMO: u32 = 30;
 /// The simulated teacher driven by keys. In real time the teacher stands still between keys
 /// while the ticks go on (the robot keeps working); in fast mode no tick passes without a key
 /// (`.` lets one second pass), so a key script gives the same run every time.
-fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -> Result<()> {
-    let keys = KEYS
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .take()
+fn interactive(
+    out: &mut Emitter<'_>,
+    run: &RunConfig,
+    shared: &Shared,
+    start: imitation::Mode,
+) -> Result<()> {
+    let keys = shared
+        .take_keys()
         .context("interactive source: no key stream (it runs only inside the command's process)")?;
     let (scene, model) = run.load_scene()?;
     let mut teacher = Teacher::new(&scene, &model).context("building the simulated teacher")?;
@@ -487,7 +449,7 @@ fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -
     let Some(t) = out.tick()? else { return Ok(()) };
     out.key(t, |h| Event::mode_switch(h, wire_mode(start)))?;
     out.joints(t, &joints, Some(object))?;
-    update_log(|l| l.mode = Some(start));
+    shared.update_log(|l| l.mode = Some(start));
     loop {
         let key = if out.fast {
             match keys.recv_timeout(Duration::from_millis(20)) {
@@ -534,7 +496,7 @@ fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -
                     out.key(t, |h| Event::new(h, EventKind::SegmentEnd))?;
                     out.joints(t, &joints, Some(object))?;
                 }
-                update_log(|l| {
+                shared.update_log(|l| {
                     l.keys += 1;
                     if bracket {
                         l.demos.push(kind);
@@ -551,7 +513,7 @@ fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -
                 out.key(t, |h| Event::new(h, kind))?;
                 out.joints(t, &joints, Some(object))?;
                 segment_open = !segment_open;
-                update_log(|l| {
+                shared.update_log(|l| {
                     l.keys += 1;
                     l.segment_open = segment_open;
                     if !segment_open {
@@ -564,13 +526,13 @@ fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -
                 // As the scripted teacher: the learner takes the teacher's latest observation.
                 out.key(t, |h| Event::new(h, EventKind::GoalCapture))?;
                 out.joints(t, &joints, Some(object))?;
-                update_log(|l| l.keys += 1);
+                shared.update_log(|l| l.keys += 1);
             }
             Key::Mode(m) => {
                 let Some(t) = out.tick()? else { return Ok(()) };
                 out.key(t, |h| Event::mode_switch(h, wire_mode(m)))?;
                 out.joints(t, &joints, Some(object))?;
-                update_log(|l| {
+                shared.update_log(|l| {
                     l.keys += 1;
                     l.mode = Some(m);
                 });
@@ -580,13 +542,13 @@ fn interactive(out: &mut Emitter<'_>, run: &RunConfig, start: imitation::Mode) -
                     let Some(t) = out.tick()? else { return Ok(()) };
                     out.joints(t, &joints, Some(object))?;
                 }
-                update_log(|l| l.keys += 1);
+                shared.update_log(|l| l.keys += 1);
             }
             Key::Quit => {
                 let Some(t) = out.tick()? else { return Ok(()) };
                 out.key(t, |h| Event::mode_switch(h, WireMode::Idle))?;
                 out.joints(t, &joints, Some(object))?;
-                update_log(|l| {
+                shared.update_log(|l| {
                     l.keys += 1;
                     l.mode = Some(imitation::Mode::Idle);
                 });

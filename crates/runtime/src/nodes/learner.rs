@@ -8,7 +8,6 @@
 
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
@@ -25,12 +24,9 @@ use pipeline::{
 use serde::{Deserialize, Serialize};
 use sim::{ActionPlayer, CollisionGuard, PlaybackConfig};
 
-use super::{COMMAND_RESET_WORLD, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT, mark_ready};
-
-/// Attempts made so far in this process (for the progress bar of a threaded run).
-pub(crate) static ATTEMPTS: AtomicU64 = AtomicU64::new(0);
-/// Teacher frames applied so far in this process.
-pub(crate) static FRAMES: AtomicU64 = AtomicU64::new(0);
+use super::Env;
+use crate::run::{COMMAND_RESET_WORLD, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT};
+use crate::shared::Progress;
 
 /// The learner's settings for a run: the paper's defaults (10-state left-to-right HMMs,
 /// ε = 0, manual segmentation; s_t cells of 5 cm / 30° / 0.5, s_{t+1} cells of 1 cm / 10° /
@@ -41,76 +37,108 @@ pub(crate) fn learner_config(seed: u64) -> Result<imitation::Config> {
 
 /// One demonstration as the learner classified it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(crate) struct SegmentRow {
-    pub(crate) action: u32,
-    pub(crate) created: bool,
-    pub(crate) n_frames: usize,
-    pub(crate) best_log_likelihood_per_frame: Option<f64>,
-    /// The box at its start and end (O_h, normalised).
-    pub(crate) s_start: Option<[f64; 9]>,
-    pub(crate) s_end: Option<[f64; 9]>,
+pub struct SegmentRow {
+    /// The action (HMM) it was assigned to.
+    pub action: u32,
+    /// Whether it created that action (a new HMM, likelihood below ε).
+    pub created: bool,
+    /// Its length, frames.
+    pub n_frames: usize,
+    /// The best existing model's log-likelihood per frame, before the assignment (`None` with no model yet).
+    pub best_log_likelihood_per_frame: Option<f64>,
+    /// The box at its start (O_h, normalised).
+    pub s_start: Option<[f64; 9]>,
+    /// The box at its end (O_h, normalised).
+    pub s_end: Option<[f64; 9]>,
 }
 
 /// One robot attempt (Fig. 4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(crate) struct IterationRow {
-    pub(crate) iteration: u32,
-    pub(crate) action: u32,
-    pub(crate) forward_model: String,
-    pub(crate) n_human: u64,
-    pub(crate) n_robot: u64,
-    pub(crate) log_prior: f64,
-    pub(crate) log_forward: f64,
-    pub(crate) success: bool,
-    pub(crate) end_z: f64,
-    /// The box at the attempt's start and end (O_r).
-    pub(crate) s_start: [f64; 9],
-    pub(crate) s_end: [f64; 9],
+pub struct IterationRow {
+    /// 1-based attempt number.
+    pub iteration: u32,
+    /// The action played.
+    pub action: u32,
+    /// The forward model Eq. 3 used for it.
+    pub forward_model: ForwardModelSource,
+    /// P_h's samples for (s_t, action).
+    pub n_human: u64,
+    /// P_r's samples for (s_t, action).
+    pub n_robot: u64,
+    /// ln P(a | s_t, s_G) of the chosen action.
+    pub log_prior: f64,
+    /// ln P(s_G | s_t, a) of the chosen action.
+    pub log_forward: f64,
+    /// Whether the box ended in the goal.
+    pub success: bool,
+    /// The box's height at the end, O_r metres above its start.
+    pub end_z: f64,
+    /// The box at the attempt's start (O_r).
+    pub s_start: [f64; 9],
+    /// The box at the attempt's end (O_r).
+    pub s_end: [f64; 9],
     /// Targets the collision guard refused during the playback.
-    pub(crate) blocked_frames: usize,
+    pub blocked_frames: usize,
     /// Every eligible action's breakdown in the decision that chose this attempt (Fig. 4).
-    pub(crate) scores: Vec<ScoreRow>,
+    pub scores: Vec<ScoreRow>,
     /// The s_{t+1} the decision aimed at: the goal, or a subgoal from the state-sequence
     /// model (§III-A).
     #[serde(default)]
-    pub(crate) target: Option<bayes_selector::Target>,
+    pub target: Option<bayes_selector::Target>,
     /// Whether the end state lies in that target (equal to `success` for the goal).
     #[serde(default)]
-    pub(crate) reached_target: bool,
+    pub reached_target: bool,
 }
 
 /// One action's terms in a decision (Eq. 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(crate) struct ScoreRow {
-    pub(crate) action: u32,
-    pub(crate) log_prior: f64,
-    pub(crate) log_forward: f64,
-    /// "human", "robot" or "none" (no sample yet).
-    pub(crate) forward_model: String,
-    pub(crate) n_human: u64,
-    pub(crate) n_robot: u64,
-    pub(crate) posterior: f64,
+pub struct ScoreRow {
+    /// The action.
+    pub action: u32,
+    /// ln P(a | s_t, s_G).
+    pub log_prior: f64,
+    /// ln P(s_G | s_t, a).
+    pub log_forward: f64,
+    /// The forward model of its term.
+    pub forward_model: ForwardModelSource,
+    /// P_h's samples for (s_t, a).
+    pub n_human: u64,
+    /// P_r's samples for (s_t, a).
+    pub n_robot: u64,
+    /// The normalised posterior of Eq. 3.
+    pub posterior: f64,
 }
 
 /// What the learner did in one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(crate) struct LearnerReport {
+pub struct LearnerReport {
     /// Robot ticks commanded: the run's simulated lab time is `ticks` × 1/120 s.
     #[serde(default)]
-    pub(crate) ticks: u64,
-    pub(crate) frames: u64,
-    pub(crate) world_states: u64,
-    pub(crate) segments: Vec<SegmentRow>,
-    pub(crate) iterations: Vec<IterationRow>,
-    pub(crate) goals: Vec<[f64; 9]>,
-    pub(crate) notes: Vec<String>,
-    pub(crate) rejected_inputs: u64,
-    pub(crate) summary: imitation::Summary,
+    pub ticks: u64,
+    /// Teacher frames applied.
+    pub frames: u64,
+    /// Robot world states applied.
+    pub world_states: u64,
+    /// Every demonstration, in order.
+    pub segments: Vec<SegmentRow>,
+    /// Every robot attempt, in order.
+    pub iterations: Vec<IterationRow>,
+    /// Every captured goal state.
+    pub goals: Vec<[f64; 9]>,
+    /// What the learner noticed on the way (abandoned attempts, segments not learned).
+    pub notes: Vec<String>,
+    /// Inputs the learner refused (named in `notes`).
+    pub rejected_inputs: u64,
+    /// What the databases hold at the end.
+    pub summary: imitation::Summary,
     /// Messages lost on the way to the learner, per topic (sequence gaps).
-    pub(crate) lost: BTreeMap<String, u64>,
-    pub(crate) stopped_by: String,
-    pub(crate) mode: String,
-    pub(crate) db: Option<std::path::PathBuf>,
+    pub lost: BTreeMap<String, u64>,
+    /// Why the run stopped.
+    pub stopped_by: StopReason,
+    /// The mode at the end.
+    pub mode: Mode,
+    /// Where the model database was saved.
+    pub db: Option<std::path::PathBuf>,
 }
 
 /// What waits in the merge queue.
@@ -147,6 +175,7 @@ struct Ports {
 
 struct Node<'a> {
     run: &'a RunConfig,
+    progress: &'a Progress,
     learner: Learner,
     guard: CollisionGuard,
     calibration: vocabulary::Calibration,
@@ -180,7 +209,7 @@ struct Node<'a> {
     )>,
     last_segment: Option<imitation::SegmentClosed>,
     attempts: u32,
-    stopped: Option<String>,
+    stopped: Option<StopReason>,
     report: LearnerReport,
 }
 
@@ -192,12 +221,72 @@ fn wire_forward(f: Option<ForwardSource>) -> ForwardModel {
     }
 }
 
-/// The label of a forward model in reports.
-pub(crate) fn forward_name(f: Option<ForwardSource>) -> &'static str {
-    match f {
-        None => "none",
-        Some(ForwardSource::Human) => "P_h",
-        Some(ForwardSource::Robot) => "P_r",
+/// The forward model a term of Eq. 3 used: the teacher's P_h, the robot's own P_r, or none
+/// (no sample yet). In JSON `"human"`, `"robot"`, `"none"`, as other tools read them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ForwardModelSource {
+    /// P_h, learned from the teacher's demonstrations.
+    Human,
+    /// P_r, learned from the robot's own attempts.
+    Robot,
+    /// Neither has a sample for this state and action.
+    None,
+}
+
+impl ForwardModelSource {
+    /// The paper's name: `"P_h"`, `"P_r"` or `"none"`.
+    #[must_use]
+    pub const fn paper_name(self) -> &'static str {
+        match self {
+            ForwardModelSource::Human => "P_h",
+            ForwardModelSource::Robot => "P_r",
+            ForwardModelSource::None => "none",
+        }
+    }
+}
+
+impl std::fmt::Display for ForwardModelSource {
+    /// The JSON value: `human`, `robot` or `none`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ForwardModelSource::Human => "human",
+            ForwardModelSource::Robot => "robot",
+            ForwardModelSource::None => "none",
+        })
+    }
+}
+
+impl From<Option<ForwardSource>> for ForwardModelSource {
+    fn from(f: Option<ForwardSource>) -> Self {
+        match f {
+            None => ForwardModelSource::None,
+            Some(ForwardSource::Human) => ForwardModelSource::Human,
+            Some(ForwardSource::Robot) => ForwardModelSource::Robot,
+        }
+    }
+}
+
+/// Why the learner node stopped the run. Its text (`Display`) is what the session's summary
+/// prints and its JSON carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The run's attempt limit was reached.
+    Attempts(u32),
+    /// The teacher pressed the idle key and the run stops on idle.
+    TeacherIdle,
+    /// The supervisor asked the node to stop before either.
+    StopRequested,
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Attempts(n) => write!(f, "{n} attempts"),
+            StopReason::TeacherIdle => f.write_str("the teacher's idle key"),
+            StopReason::StopRequested => f.write_str("a stop request before the run's end"),
+        }
     }
 }
 
@@ -356,7 +445,7 @@ impl Node<'_> {
         match item {
             Item::Teacher(f) => {
                 self.report.frames += 1;
-                FRAMES.fetch_add(1, Ordering::Relaxed);
+                self.progress.add_frame();
                 if self.learner.mode() == Mode::Mimic {
                     self.mimic_pose = Some(f.joints);
                 }
@@ -405,7 +494,7 @@ impl Node<'_> {
                             action: s.action.0,
                             log_prior: s.log_prior,
                             log_forward: s.log_forward,
-                            forward_model: forward_name(s.forward_source).into(),
+                            forward_model: s.forward_source.into(),
                             n_human: s.n_human,
                             n_robot: s.n_robot,
                             posterior: s.posterior,
@@ -424,7 +513,7 @@ impl Node<'_> {
                     self.report.iterations.push(IterationRow {
                         iteration: r.iteration,
                         action: r.action.0,
-                        forward_model: forward_name(r.forward_model_used).into(),
+                        forward_model: r.forward_model_used.into(),
                         n_human: score.as_ref().map_or(0, |s| s.n_human),
                         n_robot: score.as_ref().map_or(0, |s| s.n_robot),
                         log_prior: score.as_ref().map_or(f64::NAN, |s| s.log_prior),
@@ -449,9 +538,9 @@ impl Node<'_> {
                     // target `reached_target == success`, so one-step tasks always reset.
                     self.reset_requested = !r.reached_target || r.success;
                     self.attempts += 1;
-                    ATTEMPTS.fetch_add(1, Ordering::Relaxed);
+                    self.progress.add_attempt();
                     if self.run.max_attempts.is_some_and(|m| self.attempts >= m) {
-                        self.stopped = Some(format!("{} attempts", self.attempts));
+                        self.stopped = Some(StopReason::Attempts(self.attempts));
                     }
                 }
                 Output::AlreadyInGoal { .. } => {
@@ -470,9 +559,9 @@ impl Node<'_> {
                     ));
                 }
                 Output::ModeChanged { to, .. } => {
-                    self.report.mode = format!("{to:?}");
+                    self.report.mode = to;
                     if to == Mode::Idle && self.run.stop_on_idle {
-                        self.stopped = Some("the teacher's idle key".into());
+                        self.stopped = Some(StopReason::TeacherIdle);
                     }
                 }
                 Output::SegmentNotLearned { reason, .. } => {
@@ -526,7 +615,7 @@ impl Node<'_> {
         Ok(())
     }
 
-    fn play(&mut self, t: u64, action: u32, plan: &hmm::ReplayPlan) -> Result<()> {
+    fn play(&mut self, t: u64, action: u32, plan: &imitation::hmm::ReplayPlan) -> Result<()> {
         let mut waypoints = Vec::with_capacity(plan.waypoints.len());
         for w in &plan.waypoints {
             let q: [f64; 9] = w.as_slice().try_into().with_context(|| {
@@ -723,7 +812,8 @@ impl Node<'_> {
 
 /// Runs the learner until its stop rule fires (or it is asked to stop), then saves the model
 /// database (atomically) and writes its report.
-pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
+pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
+    let run = &env.run;
     let ports = Ports {
         mocap: ctx.subscriber()?,
         poses: ctx.subscriber()?,
@@ -741,9 +831,10 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     };
     let mut node = Node {
         run,
+        progress: env.shared.progress(),
         learner,
         guard: CollisionGuard::new(&model),
-        calibration: super::calibration(&scene)?,
+        calibration: crate::run::calibration(&scene)?,
         frame_dt: scene.frame_dt(),
         rest: scene.robot.rest_pose,
         queue: BTreeMap::new(),
@@ -784,12 +875,12 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
                 successes: 0,
             },
             lost: BTreeMap::new(),
-            stopped_by: String::new(),
-            mode: "Idle".into(),
+            stopped_by: StopReason::StopRequested,
+            mode: Mode::Idle,
             db: run.db_out.clone(),
         },
     };
-    mark_ready(run, ctx.name())?;
+    env.mark_ready(ctx.name())?;
     let inputs: [&dyn pipeline::transport::Input; 4] =
         [&ports.mocap, &ports.poses, &ports.world, &ports.events];
     ctx.wait_loop(&inputs, Duration::from_millis(100), |_| {
@@ -805,9 +896,7 @@ pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
     })?;
     let mut report = node.report;
     report.ticks = node.next_command - 1;
-    report.stopped_by = node
-        .stopped
-        .unwrap_or_else(|| "a stop request before the run's end".into());
+    report.stopped_by = node.stopped.unwrap_or(StopReason::StopRequested);
     report.summary = node.learner.model().summary();
     for (name, s) in [
         ("mocap", ports.mocap.total_stats()),

@@ -13,13 +13,15 @@ use pipeline::{MocapFrame, NodeContext, RetargetedPose, Wire};
 use retarget::{LinearMap, MappingConfig, Retargeter, TeacherFrame};
 use vocabulary::JointLimits;
 
-use super::{RunConfig, SourceSpec, mark_ready};
+use super::Env;
+use crate::run::SourceSpec;
 
 /// Runs the node until stopped.
-pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
+pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
+    let run = &env.run;
     let frames = ctx.subscriber::<MocapFrame>()?;
     let poses = ctx.publisher::<RetargetedPose>()?;
-    mark_ready(run, ctx.name())?;
+    env.mark_ready(ctx.name())?;
     // The simulated teacher already emits robot-DOF angles: identity map, HOAP-2 limits.
     let mut joints = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
     let mut skeleton = match &run.source {

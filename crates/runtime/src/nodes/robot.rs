@@ -14,7 +14,8 @@ use anyhow::{Context, Result};
 use pipeline::messages::{CommandMode, MAX_LINKS};
 use pipeline::{Event, EventKind, LinkPose, NodeContext, RobotCommand, Stamper, Wire, WorldState};
 
-use super::{COMMAND_RESET_WORLD, RunConfig, SOURCE_ROBOT, mark_ready, robot_object};
+use super::Env;
+use crate::run::{COMMAND_RESET_WORLD, SOURCE_ROBOT, robot_object};
 
 /// The measured world at capture time `t`.
 fn world_state(world: &sim::World, header: pipeline::Header) -> WorldState {
@@ -41,13 +42,14 @@ fn world_state(world: &sim::World, header: pipeline::Header) -> WorldState {
 }
 
 /// Runs the node until stopped.
-pub(crate) fn run(ctx: &NodeContext, run: &RunConfig) -> Result<()> {
+pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
+    let run = &env.run;
     let commands = ctx.subscriber::<RobotCommand>()?;
     let world_pub = ctx.publisher::<WorldState>()?;
     let events = ctx.publisher::<Event>()?;
     let (scene, model) = run.load_scene()?;
     let mut world = sim::World::new(&scene, &model).context("building the robot's world")?;
-    mark_ready(run, ctx.name())?;
+    env.mark_ready(ctx.name())?;
     let mut states = Stamper::new(SOURCE_ROBOT);
     let mut resets = Stamper::new(SOURCE_ROBOT);
     let mut pending: BTreeMap<u64, RobotCommand> = BTreeMap::new();
