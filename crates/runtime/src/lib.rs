@@ -33,6 +33,7 @@
 //! overflows. Together with the deterministic simulator, the same inputs give the same model
 //! bytes whatever the thread timing — which is what makes replay byte-identical.
 
+mod merge;
 mod nodes;
 mod run;
 mod shared;

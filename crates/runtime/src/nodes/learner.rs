@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use sim::{ActionPlayer, CollisionGuard, PlaybackConfig};
 
 use super::Env;
+use crate::merge::{Join, Merge};
 use crate::run::{COMMAND_RESET_WORLD, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT};
 use crate::shared::Progress;
 
@@ -149,15 +150,6 @@ enum Item {
     Key(imitation::Event),
 }
 
-/// Rank of an item kind among items of equal capture time: the robot's reset before its
-/// observation, the teacher's keys before its frame (a key pressed "at" a frame applies to it).
-const RANK_ROBOT_EVENT: u8 = 0;
-const RANK_ROBOT_WORLD: u8 = 1;
-const RANK_TEACHER_EVENT: u8 = 2;
-const RANK_TEACHER_FRAME: u8 = 3;
-
-type Key = (u64, u8, u32, u64);
-
 /// Most ticks the learner commands ahead of the inputs it has applied (see
 /// [`Node::command_ahead`]); well inside the robot's 512-sample command queue.
 const MAX_AHEAD: u64 = 32;
@@ -181,13 +173,10 @@ struct Node<'a> {
     calibration: vocabulary::Calibration,
     frame_dt: f64,
     rest: [f64; 9],
-    queue: BTreeMap<Key, Item>,
-    raw: BTreeMap<(u32, u64), MocapFrame>,
-    poses: BTreeMap<(u32, u64), RetargetedPose>,
-    /// Capture time of tick 0: the first teacher frame's.
-    t0: Option<u64>,
-    teacher_mark: Option<u64>,
-    robot_mark: u64,
+    /// The inputs in their one order (capture time, rank, source, sequence).
+    merge: Merge<Item>,
+    /// Mocap frames paired with their retargeted poses.
+    frames: Join<(u32, u64), MocapFrame, RetargetedPose>,
     next_command: u64,
     player: Option<(ActionPlayer, u32)>,
     /// Guard-refused targets of the last finished playback.
@@ -354,16 +343,15 @@ impl Node<'_> {
     /// that became due. Returns whether the run's stop rule fired.
     fn advance(&mut self, ports: &Ports) -> Result<bool> {
         loop {
-            let (Some(teacher), Some(t0)) = (self.teacher_mark, self.t0) else {
+            let (Some(teacher), Some(t0), Some(bound)) = (
+                self.merge.teacher_mark(),
+                self.merge.t0(),
+                self.merge.bound(),
+            ) else {
                 return Ok(false);
             };
-            let bound = teacher.min(self.robot_mark);
-            while let Some(entry) = self.queue.first_entry() {
-                if entry.key().0 > bound {
-                    break;
-                }
-                let (key, item) = entry.remove_entry();
-                self.apply(ports, key.0, item)?;
+            while let Some((key, item)) = self.merge.pop() {
+                self.apply(ports, key.time_ns, item)?;
                 if self.stopped.is_some() {
                     return Ok(true);
                 }
@@ -401,11 +389,7 @@ impl Node<'_> {
             return Ok(());
         }
         let applied_tick = bound.saturating_sub(t0) / FRAME_PERIOD_NS;
-        let first_key = self
-            .queue
-            .iter()
-            .find(|(_, item)| matches!(item, Item::Key(_)))
-            .map_or(u64::MAX, |(key, _)| key.0);
+        let first_key = self.merge.first_time(|item| matches!(item, Item::Key(_)));
         let inert = self.learner.robot_inert_until();
         loop {
             let answers = t0 + (self.next_command - 1) * FRAME_PERIOD_NS;
@@ -708,56 +692,44 @@ impl Node<'_> {
     /// watermarks safe (frames before events: an event precedes its frame at the source).
     fn receive(&mut self, ports: &Ports) -> Result<()> {
         ports.mocap.drain(|f| {
-            self.raw.insert((f.header.source_id, f.header.sequence), f);
+            self.frames.left((f.header.source_id, f.header.sequence), f);
         })?;
         ports.poses.drain(|p| {
-            self.poses
-                .insert((p.header.source_id, p.header.sequence), p);
+            self.frames
+                .right((p.header.source_id, p.header.sequence), p);
         })?;
-        while let Some(entry) = self.poses.first_entry() {
-            let key = *entry.key();
-            let Some(raw) = self.raw.remove(&key) else {
-                break;
-            };
-            let pose = entry.remove();
-            // Raw frames older than the pose were never retargeted (lost on the way): drop.
-            self.raw.retain(|k, _| *k > key);
+        while let Some((key, raw, pose)) = self.frames.pop() {
             let t = raw.header.capture_time_ns;
             let object = raw
                 .objects()
                 .iter()
                 .find(|o| o.is_valid() && o.object_id == 0)
                 .map(|o| self.calibration.teacher_state(&o.pose));
-            self.queue.insert(
-                (t, RANK_TEACHER_FRAME, key.0, key.1),
+            self.merge.teacher_frame(
+                t,
+                key.0,
+                key.1,
                 Item::Teacher(TeacherFrame {
                     capture_ns: t,
                     joints: pose.joints,
                     object,
                 }),
             );
-            self.teacher_mark = Some(self.teacher_mark.map_or(t, |m| m.max(t)));
-            if self.t0.is_none() {
-                self.t0 = Some(t);
-                self.robot_mark = self.robot_mark.max(t);
-            }
         }
         ports.world.drain(|w| {
             let t = w.header.capture_time_ns;
-            if let Some(o) = w
+            let item = w
                 .objects()
                 .iter()
                 .find(|o| o.is_valid() && o.object_id == 0)
-            {
-                self.queue.insert(
-                    (t, RANK_ROBOT_WORLD, w.header.source_id, w.header.sequence),
+                .map(|o| {
                     Item::Robot(RobotObservation {
                         capture_ns: t,
                         object: self.calibration.robot_state(&o.pose),
-                    }),
-                );
-            }
-            self.robot_mark = self.robot_mark.max(t);
+                    })
+                });
+            self.merge
+                .robot_world(t, w.header.source_id, w.header.sequence, item);
         })?;
         let calibration = self.calibration;
         let mut unknown = 0u64;
@@ -788,13 +760,11 @@ impl Node<'_> {
             };
             match event {
                 Some(ev) => {
-                    let rank = if robot {
-                        RANK_ROBOT_EVENT
-                    } else {
-                        RANK_TEACHER_EVENT
-                    };
-                    self.queue.insert(
-                        (h.capture_time_ns, rank, h.source_id, h.sequence),
+                    self.merge.event(
+                        h.capture_time_ns,
+                        robot,
+                        h.source_id,
+                        h.sequence,
                         Item::Key(ev),
                     );
                 }
@@ -837,13 +807,8 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         calibration: crate::run::calibration(&scene)?,
         frame_dt: scene.frame_dt(),
         rest: scene.robot.rest_pose,
-        queue: BTreeMap::new(),
-        raw: BTreeMap::new(),
-        poses: BTreeMap::new(),
-        t0: None,
-        teacher_mark: None,
-        // Tick 0 is the robot's initial world: nothing of the robot's comes before tick 1.
-        robot_mark: 0,
+        merge: Merge::default(),
+        frames: Join::default(),
         next_command: 1,
         player: None,
         last_blocked: 0,
