@@ -183,8 +183,7 @@ fn rows(collected: &Collected, frames: usize) -> Result<Vec<Row>> {
 fn check_mapping(path: Option<&Path>) -> Result<()> {
     match path {
         Some(p) => {
-            MappingConfig::from_path(p)
-                .with_context(|| format!("reading mapping {}", p.display()))?;
+            MappingConfig::from_path(p)?;
         }
         None => {
             MappingConfig::cmu_cgspeed()?;

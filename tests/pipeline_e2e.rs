@@ -267,6 +267,7 @@ fn killing_a_node_process_stops_the_run_clearly_and_a_rerun_needs_no_cleanup() {
         err.contains("\"robot\"") && err.contains("SIGKILL"),
         "{err}"
     );
+    common::assert_says_each_thing_once(&common::error_text(&out), None);
 
     // Same prefix again, no manual cleanup: the dead node's shared memory is cleaned at start.
     let out = json(&run_ok(&[

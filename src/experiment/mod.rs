@@ -193,8 +193,7 @@ pub(crate) fn run_pipeline_with(
     }
     let report = report?;
     let wall_s = start.elapsed().as_secs_f64();
-    let model = imitation::Model::load(&db)
-        .with_context(|| format!("loading the database the run saved ({})", db.display()))?;
+    let model = imitation::Model::load(&db).context("loading the database the run saved")?;
     if !keep_db {
         let _ = std::fs::remove_file(&db);
     }

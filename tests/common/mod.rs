@@ -38,3 +38,35 @@ pub(crate) fn u(v: &Value) -> u64 {
     v.as_u64()
         .unwrap_or_else(|| panic!("not an unsigned integer: {v}"))
 }
+
+/// The `error: …` text a failed run printed on stderr.
+pub(crate) fn error_text(out: &Output) -> String {
+    let err = String::from_utf8_lossy(&out.stderr);
+    let at = err
+        .find("error: ")
+        .unwrap_or_else(|| panic!("no error line in:\n{err}"));
+    err[at + "error: ".len()..].trim().to_string()
+}
+
+/// Fails unless `message` says each of its parts once: split at ": " and "; ", no part
+/// (of more than a few characters) appears twice, and `file`, if given, appears once.
+pub(crate) fn assert_says_each_thing_once(message: &str, file: Option<&str>) {
+    let parts: Vec<&str> = message
+        .split(": ")
+        .flat_map(|p| p.split("; "))
+        .map(str::trim)
+        .filter(|p| p.len() > 6)
+        .collect();
+    for (i, a) in parts.iter().enumerate() {
+        for b in &parts[i + 1..] {
+            assert!(a != b, "{a:?} is said twice in: {message}");
+        }
+    }
+    if let Some(f) = file {
+        assert_eq!(
+            message.matches(f).count(),
+            1,
+            "{f} is not named once in: {message}"
+        );
+    }
+}

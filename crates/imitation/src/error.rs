@@ -63,7 +63,7 @@ pub enum Error {
     },
     /// An object state cannot be placed on one of the model's grids (out of a configured range
     /// or beyond what cell keys hold); refused before it reaches any model.
-    #[error("{input} is not on the {grid} grid: {source}")]
+    #[error("{input} is not on the {grid} grid")]
     StateOffGrid {
         /// Which input.
         input: &'static str,
@@ -98,7 +98,7 @@ pub enum Error {
         path: PathBuf,
     },
     /// A file-system operation failed.
-    #[error("{path}: {op} failed: {source}", path = path.display())]
+    #[error("{path}: {op} failed", path = path.display())]
     Io {
         /// The file or directory.
         path: PathBuf,

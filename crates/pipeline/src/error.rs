@@ -59,8 +59,11 @@ pub enum Error {
         /// Its error or panic message.
         detail: String,
     },
+    /// What a node's body reported (the supervisor, which knows the node, names it).
+    #[error("{0}")]
+    Body(String),
     /// A node process could not be started or waited for.
-    #[error("node {node:?}: process {action} failed: {source}")]
+    #[error("node {node:?}: process {action} failed")]
     Process {
         /// The node.
         node: String,
@@ -95,7 +98,7 @@ pub enum Error {
         waited: Duration,
     },
     /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -104,7 +107,7 @@ pub enum Error {
         source: std::io::Error,
     },
     /// The MCAP library rejected the file: corrupt, truncated or not MCAP.
-    #[error("{path}: corrupt or truncated MCAP: {source}")]
+    #[error("{path}: corrupt or truncated MCAP")]
     Mcap {
         /// The file.
         path: PathBuf,
@@ -146,7 +149,7 @@ pub enum Error {
         layout: String,
     },
     /// JSON encoding failed.
-    #[error("JSON for {context}: {source}")]
+    #[error("JSON for {context}")]
     Json {
         /// What was encoded.
         context: &'static str,
@@ -177,5 +180,35 @@ impl Error {
             name: name.into(),
             detail: format!("{detail:?}"),
         }
+    }
+}
+
+/// An error and every cause below it, each said once: `"outer: inner: innermost"`. For the
+/// places that keep an error as text (a node's failure status, a report's notes); a
+/// terminal reporter prints the same chain with `{:#}`.
+#[must_use]
+pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut next = e.source();
+    while let Some(cause) = next {
+        out.push_str(": ");
+        out.push_str(&cause.to_string());
+        next = cause.source();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_chain_says_each_cause_once() {
+        let e = Error::Io {
+            path: PathBuf::from("run.mcap"),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        };
+        assert_eq!(e.to_string(), "run.mcap");
+        assert_eq!(chain(&e), "run.mcap: no such file");
     }
 }

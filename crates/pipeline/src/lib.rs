@@ -42,7 +42,7 @@ pub mod transport;
 mod wire;
 
 pub use clock::{Clock, ManualClock, WallClock};
-pub use error::{Error, Result};
+pub use error::{Error, Result, chain};
 pub use messages::{
     AnyMessage, Decision, Event, EventKind, Header, LinkPose, Message, MocapFrame, ModelUpdate,
     ObjectPose, RecognitionPosterior, RetargetedPose, RobotCommand, Topic, WorldState,

@@ -156,7 +156,7 @@ impl<T> NodeHandle<T> {
                 {
                     *done = Some(match j.join() {
                         Ok(Ok(v)) => Ok(v),
-                        Ok(Err(e)) => Err(e.to_string()),
+                        Ok(Err(e)) => Err(crate::error::chain(&e)),
                         Err(p) => Err(panic_text(p)),
                     });
                 }
@@ -230,7 +230,7 @@ impl<T> NodeHandle<T> {
                 if let Some(j) = join.take() {
                     *done = Some(match j.join() {
                         Ok(Ok(v)) => Ok(v),
-                        Ok(Err(e)) => Err(e.to_string()),
+                        Ok(Err(e)) => Err(crate::error::chain(&e)),
                         Err(p) => Err(panic_text(p)),
                     });
                 }

@@ -142,7 +142,7 @@ pub enum Error {
         declared: u64,
     },
     /// A file could not be read, or a file's content failed to parse (`source` says why).
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     File {
         /// The file.
         path: PathBuf,
@@ -151,7 +151,7 @@ pub enum Error {
         source: Box<Error>,
     },
     /// An I/O error (only from the `from_path` conveniences, always wrapped in [`Error::File`]).
-    #[error("I/O error: {0}")]
+    #[error("I/O error")]
     Io(#[from] std::io::Error),
     /// A mapping configuration that is not valid JSON or does not fit the schema.
     #[error("line {line}, column {column}: mapping configuration: {message}")]
@@ -268,10 +268,13 @@ impl Error {
     }
 
     pub(crate) fn from_json(e: &serde_json::Error) -> Self {
+        // serde_json ends its message with the position, which the error says already.
+        let message = e.to_string();
+        let at = format!(" at line {} column {}", e.line(), e.column());
         Error::Json {
             line: e.line(),
             column: e.column(),
-            message: e.to_string(),
+            message: message.strip_suffix(&at).unwrap_or(&message).to_owned(),
         }
     }
 }

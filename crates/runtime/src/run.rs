@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use pipeline::{NodeContext, ObjectPose};
 use serde::{Deserialize, Serialize};
 use sim::nalgebra::{Isometry3, Vector3};
@@ -142,10 +142,9 @@ impl RunConfig {
     /// # Errors
     /// The scene's or the URDF's error, naming the file.
     pub fn load_scene(&self) -> Result<(sim::Scene, sim::RobotModel)> {
-        let scene = sim::Scene::from_file(&self.scene)
-            .with_context(|| format!("loading scene {}", self.scene.display()))?;
-        let model = sim::RobotModel::from_urdf_file(scene.urdf_path())
-            .with_context(|| format!("loading {}", scene.urdf_path().display()))?;
+        // Both readers name their file in every error.
+        let scene = sim::Scene::from_file(&self.scene)?;
+        let model = sim::RobotModel::from_urdf_file(scene.urdf_path())?;
         Ok((scene, model))
     }
 }

@@ -318,11 +318,16 @@ impl Scene {
     /// # Errors
     /// As [`Scene::from_file`].
     pub fn from_json_str(text: &str, file: &str, dir: impl Into<PathBuf>) -> Result<Self> {
-        let mut scene: Scene = serde_json::from_str(text).map_err(|e| Error::SceneSyntax {
-            file: file.to_owned(),
-            line: e.line(),
-            column: e.column(),
-            reason: e.to_string(),
+        let mut scene: Scene = serde_json::from_str(text).map_err(|e| {
+            // serde_json ends its message with the position, which the error says already.
+            let reason = e.to_string();
+            let at = format!(" at line {} column {}", e.line(), e.column());
+            Error::SceneSyntax {
+                file: file.to_owned(),
+                line: e.line(),
+                column: e.column(),
+                reason: reason.strip_suffix(&at).unwrap_or(&reason).to_owned(),
+            }
         })?;
         scene.source = file.to_owned();
         scene.dir = dir.into();

@@ -58,7 +58,7 @@ fn main() -> ExitCode {
         }
         Some(Ok(())) => ExitCode::SUCCESS,
         Some(Err(e)) => {
-            eprintln!("pipeline-node: {e}");
+            eprintln!("pipeline-node: {}", pipeline::chain(&e));
             ExitCode::FAILURE
         }
     }

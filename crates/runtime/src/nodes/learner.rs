@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use imitation::bayes_selector::{self, ForwardSource};
 use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
 use pipeline::messages::{
@@ -418,7 +418,7 @@ impl Node<'_> {
                 if self.report.rejected_inputs <= 5 {
                     self.report
                         .notes
-                        .push(format!("input at {t} ns refused: {e}"));
+                        .push(format!("input at {t} ns refused: {}", pipeline::chain(&e)));
                 }
                 Ok(())
             }
@@ -617,9 +617,10 @@ impl Node<'_> {
             Ok(p) => self.player = Some((p, action)),
             Err(e) => {
                 // Not played: the robot did not move, which the next observation measures.
-                self.report
-                    .notes
-                    .push(format!("action {action} could not be played: {e}"));
+                self.report.notes.push(format!(
+                    "action {action} could not be played: {}",
+                    pipeline::chain(&e)
+                ));
                 self.step_finished(t)?;
             }
         }
@@ -633,7 +634,9 @@ impl Node<'_> {
             .step(Input::Event(imitation::Event::PlaybackFinished), t)
         {
             Ok(_) => Ok(()),
-            Err(e) => bail!("playback finished at {t} ns refused: {e}"),
+            Err(e) => {
+                Err(anyhow::Error::new(e).context(format!("playback finished at {t} ns refused")))
+            }
         }
     }
 
@@ -853,10 +856,7 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         match r {
             Ok(true) => Ok(ControlFlow::Break(())),
             Ok(false) => Ok(ControlFlow::Continue(())),
-            Err(e) => Err(pipeline::Error::NodeFailed {
-                node: ctx.name().into(),
-                detail: format!("{e:#}"),
-            }),
+            Err(e) => Err(pipeline::Error::Body(format!("{e:#}"))),
         }
     })?;
     let mut report = node.report;

@@ -94,12 +94,10 @@ impl Env {
     }
 }
 
-/// A node body's error as the pipeline's, with its whole chain of causes.
-pub(crate) fn as_pipeline_error(ctx: &NodeContext, e: &anyhow::Error) -> pipeline::Error {
-    pipeline::Error::NodeFailed {
-        node: ctx.name().to_string(),
-        detail: format!("{e:#}"),
-    }
+/// A node body's error as the pipeline's, with its whole chain of causes (the supervisor
+/// adds the node's name).
+pub(crate) fn as_pipeline_error(e: &anyhow::Error) -> pipeline::Error {
+    pipeline::Error::Body(format!("{e:#}"))
 }
 
 /// Runs `body` with its environment: the readiness port is created first and outlives the
@@ -115,7 +113,7 @@ fn with_env(
         shared: Arc::clone(shared),
         ready: ctx.ready_port()?,
     };
-    body(ctx, &env).map_err(|e| as_pipeline_error(ctx, &e))
+    body(ctx, &env).map_err(|e| as_pipeline_error(&e))
 }
 
 /// The real nodes by name, for threads and for node processes, sharing `shared`.
@@ -141,7 +139,6 @@ pub fn registry(run: &RunConfig, shared: &Arc<Shared>) -> NodeRegistry {
 #[derive(Debug)]
 pub struct Ready {
     port: ReadyPort,
-    name: String,
 }
 
 impl Ready {
@@ -152,21 +149,16 @@ impl Ready {
     pub fn new(ctx: &NodeContext) -> pipeline::Result<Self> {
         Ok(Self {
             port: ctx.ready_port()?,
-            name: ctx.name().to_string(),
         })
     }
 
     /// Tells the supervisor this node is ready.
     ///
     /// # Errors
-    /// The pipeline's error, naming the node, if the signal cannot be sent.
+    /// The pipeline's error if the signal cannot be sent.
     pub fn signal(&self) -> pipeline::Result<()> {
-        self.port
-            .signal()
-            .map(|_| ())
-            .map_err(|e| pipeline::Error::NodeFailed {
-                node: self.name.clone(),
-                detail: format!("signalling ready: {e}"),
-            })
+        self.port.signal().map(|_| ()).map_err(|e| {
+            pipeline::Error::Body(format!("signalling ready: {}", pipeline::chain(&e)))
+        })
     }
 }

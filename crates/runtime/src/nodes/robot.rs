@@ -75,10 +75,10 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
                     .wrapping_mul(0x9E37_79B9_7F4A_7C15)
                     .wrapping_add(resets_done);
                 if let Err(e) = world.reset_imprecise(seed) {
-                    return Err(pipeline::Error::NodeFailed {
-                        node: "robot".into(),
-                        detail: format!("resetting the world: {e}"),
-                    });
+                    return Err(pipeline::Error::Body(format!(
+                        "resetting the world: {}",
+                        pipeline::chain(&e)
+                    )));
                 }
                 let e =
                     Event::with_object(resets.stamp(t), EventKind::BoxReset, robot_object(&world));

@@ -214,8 +214,7 @@ fn teacher(out: &mut Emitter<'_>, run: &RunConfig, steps: &[Step]) -> Result<()>
 }
 
 fn bvh(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
-    let bvh = retarget::Bvh::from_path(path)
-        .with_context(|| format!("reading BVH {}", path.display()))?;
+    let bvh = retarget::Bvh::from_path(path)?;
     let skeleton_frame = |h: Header, row: &[f64]| {
         MocapFrame::skeleton(h, row).with_context(|| {
             format!(
@@ -320,8 +319,7 @@ pub fn mimic_ticks(dt_s: f64, frames: usize, path: &std::path::Path) -> Result<V
 /// Mimicry (§II, Fig. 2b): the mimic key, then every file frame on its tick, then the idle
 /// key, which ends the run (the learner stops on it), then the last frame again until stopped.
 fn mimic(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
-    let bvh = retarget::Bvh::from_path(path)
-        .with_context(|| format!("reading BVH {}", path.display()))?;
+    let bvh = retarget::Bvh::from_path(path)?;
     let ticks = mimic_ticks(bvh.frame_time(), bvh.num_frames(), path)?;
     let Some(&last_tick) = ticks.last() else {
         bail!("{}: the BVH file has no frames", path.display());
