@@ -55,11 +55,11 @@ use std::cell::Cell;
 use anyhow::{Context, Result, anyhow, bail};
 use hmm::{Hmm, HmmConfig, OnlineRecognizer, Sequence};
 use pipeline::latency::{LatencyStats, LatencySummary};
-use pipeline::messages::{COMMAND_GUARD_BLOCKED, CommandMode, NONE_ID};
 use pipeline::{
     Bus, BusConfig, Header, MocapFrame, NodeContext, NodeRegistry, NodeStatus, PaceMode, Pacer,
     RobotCommand, Supervisor, WaitMode, Wake, child_main,
 };
+use pipeline::{COMMAND_GUARD_BLOCKED, CommandMode, NONE_ID};
 use retarget::{Bvh, MappingConfig, Retargeter, TeacherFrame};
 use sim::{CollisionGuard, RobotModel};
 

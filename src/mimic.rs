@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use pipeline::messages::{COMMAND_GUARD_BLOCKED, CommandMode, POSE_HELD};
+use pipeline::{COMMAND_GUARD_BLOCKED, CommandMode, POSE_HELD};
 use pipeline::{FRAME_PERIOD_NS, NodeContext, RetargetedPose, RobotCommand, Subscriber};
 use retarget::{Bvh, MappingConfig};
 use serde::Serialize;

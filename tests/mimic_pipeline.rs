@@ -7,9 +7,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use pipeline::messages::{COMMAND_GUARD_BLOCKED, CommandMode};
 use pipeline::record::LogReader;
 use pipeline::{AnyMessage, FRAME_PERIOD_NS, Topic};
+use pipeline::{COMMAND_GUARD_BLOCKED, CommandMode};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const CLIP: &str = "assets/mocap/115_02.bvh";

@@ -91,7 +91,7 @@ pub(crate) struct InstructorsResult {
 }
 
 /// Runs one seed.
-pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
+fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
     let o = run_pipeline(c, "instructors", seed, script(seed), None)?;
     super::check_segments(&o)?;
     let labels: Vec<u32> = o.report.segments.iter().map(|s| s.action).collect();
@@ -162,7 +162,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
         )?);
     }
     let result = InstructorsResult {
-        experiment: "instructors",
+        experiment: <Instructors as super::Experiment>::NAME,
         seed,
         demonstrations: labels.len(),
         actions_found: counts.len(),
@@ -181,7 +181,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
 }
 
 /// The one-screen summary of a seed.
-pub(crate) fn show(r: &InstructorsResult) {
+fn show(r: &InstructorsResult) {
     println!(
         "experiment instructors (seed {}): {} one-hand pickups, {} action(s) found; all the \
          same action: {}; {:.1} s for {:.0} s of lab time ({:.0}× real time)",
@@ -241,7 +241,7 @@ impl std::fmt::Display for InstructorsSweep {
 }
 
 /// Summarises several seeds.
-pub(crate) fn sweep(rs: &[InstructorsResult]) -> InstructorsSweep {
+fn sweep(rs: &[InstructorsResult]) -> InstructorsSweep {
     InstructorsSweep {
         seeds: rs.len(),
         same_action: rs.iter().filter(|r| r.same_action).count(),
@@ -256,6 +256,24 @@ pub(crate) fn sweep(rs: &[InstructorsResult]) -> InstructorsSweep {
                 .map(|r| super::real_time_factor(r.sim_s, r.wall_s))
                 .collect::<Vec<_>>(),
         ),
+    }
+}
+
+/// The experiment, for [`super::run_seeds`].
+pub(crate) struct Instructors;
+
+impl super::Experiment for Instructors {
+    const NAME: &'static str = "instructors";
+    type Result = InstructorsResult;
+    type Sweep = InstructorsSweep;
+    fn run(c: &Common, seed: u64) -> Result<InstructorsResult> {
+        run(c, seed)
+    }
+    fn show(r: &InstructorsResult) {
+        show(r);
+    }
+    fn sweep(rs: &[InstructorsResult]) -> InstructorsSweep {
+        sweep(rs)
     }
 }
 

@@ -170,7 +170,7 @@ fn score_of(it: &Iteration, action: u32) -> Option<&Term> {
 }
 
 /// Runs one seed.
-pub(crate) fn run(c: &Common, seed: u64) -> Result<LiftResult> {
+fn run(c: &Common, seed: u64) -> Result<LiftResult> {
     let steps = script(seed);
     let o = run_pipeline(c, "lift", seed, steps, Some(ITERATIONS))?;
     super::check_segments(&o)?;
@@ -214,7 +214,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<LiftResult> {
         figures = draw(dir, seed, &o, &iterations, one, two, &hands)?;
     }
     let result = LiftResult {
-        experiment: "lift",
+        experiment: <Lift as super::Experiment>::NAME,
         seed,
         demonstrations: o.script.len(),
         two_handed_demonstrations: o
@@ -368,7 +368,7 @@ fn draw(
 }
 
 /// The one-screen summary of a seed.
-pub(crate) fn show(r: &LiftResult) {
+fn show(r: &LiftResult) {
     println!(
         "experiment lift (seed {}): {} demonstrations ({} two-handed), {} actions found, \
          {:.1} s for {:.0} s of lab time ({:.0}× real time)",
@@ -468,7 +468,7 @@ impl std::fmt::Display for LiftSweep {
 }
 
 /// Summarises several seeds.
-pub(crate) fn sweep(rs: &[LiftResult]) -> LiftSweep {
+fn sweep(rs: &[LiftResult]) -> LiftSweep {
     let opt = |f: &dyn Fn(&LiftResult) -> Option<f64>| {
         super::spread(&rs.iter().filter_map(f).collect::<Vec<_>>())
     };
@@ -488,6 +488,24 @@ pub(crate) fn sweep(rs: &[LiftResult]) -> LiftSweep {
         last10_success_rate: opt(&|r| Some(r.last10_successes as f64 / 10.0)),
         wall_s: opt(&|r| Some(r.wall_s)),
         real_time_factor: opt(&|r| Some(super::real_time_factor(r.sim_s, r.wall_s))),
+    }
+}
+
+/// The experiment, for [`super::run_seeds`].
+pub(crate) struct Lift;
+
+impl super::Experiment for Lift {
+    const NAME: &'static str = "lift";
+    type Result = LiftResult;
+    type Sweep = LiftSweep;
+    fn run(c: &Common, seed: u64) -> Result<LiftResult> {
+        run(c, seed)
+    }
+    fn show(r: &LiftResult) {
+        show(r);
+    }
+    fn sweep(rs: &[LiftResult]) -> LiftSweep {
+        sweep(rs)
     }
 }
 

@@ -341,15 +341,30 @@ pub(crate) fn write_json(dir: &Path, stem: &str, value: &impl Serialize) -> Resu
     Ok(path)
 }
 
-/// Runs `one` for every seed of `c`, printing each result (text or JSON) and, for several
-/// seeds, the distribution `sweep` computes.
-fn run_seeds<R: Serialize + Send, S: Serialize + std::fmt::Display>(
-    c: &Common,
-    name: &str,
-    one: impl Fn(&Common, u64) -> Result<R> + Sync,
-    show: impl Fn(&R),
-    sweep: impl Fn(&[R]) -> S,
-) -> Result<()> {
+/// One experiment: what a seed's run produces, how it reads on a terminal, and the
+/// distribution over seeds. A new experiment is a file that implements this and one line in
+/// [`run`].
+pub(crate) trait Experiment {
+    /// The subcommand's name, and `experiment` in its JSON.
+    const NAME: &'static str;
+    /// One seed's result (its JSON is the `--json` output).
+    type Result: Serialize + Send;
+    /// The distribution over seeds.
+    type Sweep: Serialize + std::fmt::Display;
+    /// Runs seed `seed`.
+    fn run(c: &Common, seed: u64) -> Result<Self::Result>;
+    /// Prints a result for a terminal.
+    fn show(r: &Self::Result);
+    /// The distribution of several seeds' results.
+    fn sweep(rs: &[Self::Result]) -> Self::Sweep;
+}
+
+/// Runs experiment `E` for every seed of `c`, printing each result (text or JSON) and, for
+/// several seeds, its distribution.
+fn run_seeds<E: Experiment>(c: &Common) -> Result<()> {
+    let name = E::NAME;
+    let one = E::run;
+    let show = E::show;
     if c.seeds == 1 {
         let r = one(c, c.seed)?;
         if c.json {
@@ -361,7 +376,7 @@ fn run_seeds<R: Serialize + Send, S: Serialize + std::fmt::Display>(
     }
     let seeds: Vec<u64> = (c.seed..c.seed + c.seeds).collect();
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<R>>>> =
+    let slots: Vec<std::sync::Mutex<Option<Result<E::Result>>>> =
         seeds.iter().map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..c.jobs.min(c.seeds) {
@@ -390,7 +405,7 @@ fn run_seeds<R: Serialize + Send, S: Serialize + std::fmt::Display>(
         }
         results.push(r);
     }
-    let s = sweep(&results);
+    let s = E::sweep(&results);
     if c.json {
         #[derive(Serialize)]
         struct Sweep<'a, R, S> {
@@ -421,38 +436,18 @@ fn run_seeds<R: Serialize + Send, S: Serialize + std::fmt::Display>(
     Ok(())
 }
 
-fn multistep_seeds(c: &Common) -> Result<()> {
-    run_seeds(
-        c,
-        "multistep",
-        multistep::run,
-        multistep::show,
-        multistep::sweep,
-    )
-}
-
-fn instructors_seeds(c: &Common) -> Result<()> {
-    run_seeds(
-        c,
-        "instructors",
-        instructors::run,
-        instructors::show,
-        instructors::sweep,
-    )
-}
-
 /// `hoapimit experiment`.
 pub(crate) fn run(args: &ExperimentArgs) -> Result<()> {
     match &args.which {
-        Which::Push(c) => run_seeds(c, "push", push::run, push::show, push::sweep),
-        Which::Lift(c) => run_seeds(c, "lift", lift::run, lift::show, lift::sweep),
-        Which::Instructors(c) => instructors_seeds(c),
-        Which::Multistep(c) => multistep_seeds(c),
+        Which::Push(c) => run_seeds::<push::Push>(c),
+        Which::Lift(c) => run_seeds::<lift::Lift>(c),
+        Which::Instructors(c) => run_seeds::<instructors::Instructors>(c),
+        Which::Multistep(c) => run_seeds::<multistep::Multistep>(c),
         Which::All(c) => {
-            run_seeds(c, "push", push::run, push::show, push::sweep)?;
-            run_seeds(c, "lift", lift::run, lift::show, lift::sweep)?;
-            instructors_seeds(c)?;
-            multistep_seeds(c)
+            run_seeds::<push::Push>(c)?;
+            run_seeds::<lift::Lift>(c)?;
+            run_seeds::<instructors::Instructors>(c)?;
+            run_seeds::<multistep::Multistep>(c)
         }
     }
 }

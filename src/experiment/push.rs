@@ -85,7 +85,7 @@ pub(crate) struct PushResult {
 }
 
 /// Runs one seed.
-pub(crate) fn run(c: &Common, seed: u64) -> Result<PushResult> {
+fn run(c: &Common, seed: u64) -> Result<PushResult> {
     let o = run_pipeline(c, "push", seed, script(seed), None)?;
     super::check_segments(&o)?;
     let labels: Vec<u32> = o.report.segments.iter().map(|s| s.action).collect();
@@ -181,7 +181,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<PushResult> {
         figures.extend(plot::save(&fig, dir, &format!("push-seed{seed}-fig3a"))?);
     }
     let result = PushResult {
-        experiment: "push",
+        experiment: <Push as super::Experiment>::NAME,
         seed,
         demonstrations: o.script.len(),
         actions_found: by_action.len(),
@@ -202,7 +202,7 @@ pub(crate) fn run(c: &Common, seed: u64) -> Result<PushResult> {
 }
 
 /// The one-screen summary of a seed.
-pub(crate) fn show(r: &PushResult) {
+fn show(r: &PushResult) {
     println!(
         "experiment push (seed {}): {} demonstrations, {} actions found, {}/{} labelled \
          correctly, {:.1} s for {:.0} s of lab time ({:.0}× real time)",
@@ -268,7 +268,7 @@ impl std::fmt::Display for PushSweep {
 }
 
 /// Summarises several seeds.
-pub(crate) fn sweep(rs: &[PushResult]) -> PushSweep {
+fn sweep(rs: &[PushResult]) -> PushSweep {
     let col = |f: &dyn Fn(&PushResult) -> f64| spread(&rs.iter().map(f).collect::<Vec<_>>());
     PushSweep {
         seeds: rs.len(),
@@ -280,6 +280,24 @@ pub(crate) fn sweep(rs: &[PushResult]) -> PushSweep {
         labelled_correctly: col(&|r| r.labelled_correctly as f64),
         wall_s: col(&|r| r.wall_s),
         real_time_factor: col(&|r| super::real_time_factor(r.sim_s, r.wall_s)),
+    }
+}
+
+/// The experiment, for [`super::run_seeds`].
+pub(crate) struct Push;
+
+impl super::Experiment for Push {
+    const NAME: &'static str = "push";
+    type Result = PushResult;
+    type Sweep = PushSweep;
+    fn run(c: &Common, seed: u64) -> Result<PushResult> {
+        run(c, seed)
+    }
+    fn show(r: &PushResult) {
+        show(r);
+    }
+    fn sweep(rs: &[PushResult]) -> PushSweep {
+        sweep(rs)
     }
 }
 

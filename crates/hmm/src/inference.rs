@@ -273,7 +273,7 @@ impl Hmm {
     pub fn posteriors(&self, seq: &Sequence) -> Result<(Vec<f64>, f64)> {
         self.check_dim(seq)?;
         let mut ws = Workspace::new();
-        let mut stats = crate::train::Stats::new(self.n_states(), self.dim);
+        let mut stats = crate::stats::Stats::new(self.n_states(), self.dim);
         let mut gamma = Vec::new();
         let ll = self.e_step(seq, None, &mut ws, &mut stats, Some(&mut gamma));
         Ok((gamma, ll))
@@ -289,7 +289,7 @@ impl Hmm {
         seq: &Sequence,
         cols: Option<&[f64]>,
         ws: &mut Workspace,
-        stats: &mut crate::train::Stats,
+        stats: &mut crate::stats::Stats,
         gamma_out: Option<&mut Vec<f64>>,
     ) -> f64 {
         self.emissions_scaled(seq, ws);
@@ -311,7 +311,7 @@ impl Hmm {
         seq: &Sequence,
         cols: &[f64],
         ws: &mut Workspace,
-        stats: &mut crate::train::Stats,
+        stats: &mut crate::stats::Stats,
         gamma_out: Option<&mut Vec<f64>>,
     ) -> f64 {
         match self.e_step_scaled(seq, cols, ws, stats) {
@@ -342,7 +342,7 @@ impl Hmm {
         seq: &Sequence,
         cols: &[f64],
         ws: &mut Workspace,
-        stats: &mut crate::train::Stats,
+        stats: &mut crate::stats::Stats,
     ) -> Option<f64> {
         let n = self.n_states();
         let t_len = seq.len();
@@ -377,7 +377,7 @@ impl Hmm {
         seq: &Sequence,
         cols: &[f64],
         ws: &mut Workspace,
-        stats: &mut crate::train::Stats,
+        stats: &mut crate::stats::Stats,
     ) -> f64 {
         let n = self.n_states();
         let t_len = seq.len();
@@ -475,7 +475,7 @@ mod tests {
         .unwrap();
         let seq = Sequence::from_frames(&[[0.0], [100.0], [100.0]]).unwrap();
         let mut ws = Workspace::new();
-        let mut stats = crate::train::Stats::new(2, 1);
+        let mut stats = crate::stats::Stats::new(2, 1);
         let mut gamma = Vec::new();
         let ll = hmm.e_step(&seq, None, &mut ws, &mut stats, Some(&mut gamma));
         assert_eq!(

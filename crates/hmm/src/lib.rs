@@ -66,6 +66,7 @@ mod replay;
 mod scaled;
 mod sequence;
 mod simd;
+mod stats;
 mod train;
 
 pub use config::{CovarianceFloor, HmmConfig, HmmConfigBuilder, Topology};

@@ -14,8 +14,8 @@ use std::ops::ControlFlow;
 use std::process::{Command, ExitCode};
 use std::time::Duration;
 
+use pipeline::CommandMode;
 use pipeline::latency::{LatencyStats, LatencySummary};
-use pipeline::messages::CommandMode;
 use pipeline::{Bus, BusConfig, MocapFrame, RobotCommand, Supervisor, WaitMode, Wake, Wire};
 
 /// What runs between receiving a frame and having a command: injectable.

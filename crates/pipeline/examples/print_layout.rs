@@ -2,5 +2,5 @@
 //! paste the output between the markers in `MESSAGES.md`; `tests/layout.rs` checks they match).
 
 fn main() {
-    print!("{}", pipeline::messages::layout_markdown());
+    print!("{}", pipeline::layout_markdown());
 }

@@ -1,15 +1,15 @@
 //! Transport, pacing and logging for the hoapimit real-time pipeline (paper Fig. 1).
 //!
-//! - [`messages`]: fixed-layout `#[repr(C)]` payloads for every service (documented byte by
+//! - messages ([`MocapFrame`], [`RobotCommand`], …): fixed-layout `#[repr(C)]` payloads for every service (documented byte by
 //!   byte in `MESSAGES.md`, so a mocap bridge in any language can publish frames).
-//! - [`transport`]: iceoryx2 services under a configurable prefix, publishers, sequence-checking
+//! - transport ([`Bus`], [`Publisher`], [`Subscriber`]): iceoryx2 services under a configurable prefix, publishers, sequence-checking
 //!   subscribers, event-driven (WaitSet) or busy-spin waiting, dead-node cleanup.
-//! - [`node`]: node bodies that run as threads or as child processes, and their supervision.
-//! - [`clock`] and [`pacing`]: injected time, a 120 Hz pacer with absolute deadlines, and
+//! - nodes ([`NodeRegistry`], [`Supervisor`]): node bodies that run as threads or as child processes, and their supervision.
+//! - [`Clock`] and [`Pacer`]: injected time, a 120 Hz pacer with absolute deadlines, and
 //!   counters of late and lost frames.
 //! - [`record`]: MCAP recording (Foxglove channels, our JSON channels, bit-exact raw channels)
 //!   and a reader that replays the recorded inputs.
-//! - [`ready`]: the readiness handshake (a supervisor starts the source only once every
+//! - [`ReadyPort`] / [`ReadyWatch`]: the readiness handshake (a supervisor starts the source only once every
 //!   consumer's ports exist).
 //! - [`latency`]: latency statistics against the 8.33 ms frame budget.
 //!
@@ -30,31 +30,30 @@
 //! # Ok::<(), pipeline::Error>(())
 //! ```
 
-pub mod clock;
+mod clock;
 mod error;
 pub mod latency;
-pub mod messages;
-pub mod node;
-pub mod pacing;
-pub mod ready;
+mod messages;
+mod node;
+mod pacing;
+mod ready;
 pub mod record;
-pub mod transport;
+mod transport;
 mod wire;
 
 pub use clock::{Clock, ManualClock, WallClock};
 pub use error::{Error, Result, chain};
-pub use messages::{
-    AnyMessage, Decision, Event, EventKind, Header, LinkPose, Message, MocapFrame, ModelUpdate,
-    ObjectPose, RecognitionPosterior, RetargetedPose, RobotCommand, Topic, WorldState,
+pub use messages::*;
+pub use node::{
+    ENV_BUS, ENV_NODE, NodeBody, NodeHandle, NodeRegistry, NodeStatus, Supervisor, child_main,
 };
-pub use node::{NodeHandle, NodeRegistry, NodeStatus, Supervisor, child_main};
 pub use pacing::{
     FRAME_PERIOD_NS, FRAME_RATE_HZ, Overrun, PaceMode, PaceStats, Pacer, SeqEvent, SequenceTracker,
-    SourceStats, Stamper,
+    SourceStats, Stamper, Tick,
 };
-pub use ready::{ReadyPort, ReadySignal, ReadyWatch};
+pub use ready::{READY_NAME_BYTES, READY_SERVICE, ReadyPort, ReadySignal, ReadyWatch};
 pub use transport::{
-    Bus, BusConfig, CleanupReport, Liveness, NodeContext, NodeInfo, Publisher, StopFlag,
+    Bus, BusConfig, CleanupReport, Input, Liveness, NodeContext, NodeInfo, Publisher, StopFlag,
     Subscriber, WaitMode, Wake,
 };
 pub use wire::{FieldLayout, Wire};

@@ -97,7 +97,7 @@ impl ReadyPort {
 }
 
 impl NodeContext {
-    /// This node's end of the readiness handshake (see [`crate::ready`]).
+    /// This node's end of the readiness handshake (see [`crate::ReadyWatch`]).
     pub fn ready_port(&self) -> Result<ReadyPort> {
         let service = self.bus().control_service_name(READY_SERVICE);
         let publisher = self

@@ -2,11 +2,11 @@
 
 use core::mem::{align_of, offset_of, size_of};
 
-use pipeline::messages::{LinkPose, ObjectPose, layout_markdown};
 use pipeline::{
     Decision, Event, Header, MocapFrame, ModelUpdate, RecognitionPosterior, RetargetedPose,
     RobotCommand, WorldState,
 };
+use pipeline::{LinkPose, ObjectPose, layout_markdown};
 
 // A bridge in another language relies on these numbers: changing one is a breaking change.
 const _: () = {

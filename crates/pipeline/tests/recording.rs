@@ -8,9 +8,6 @@ use std::path::Path;
 use std::time::Duration;
 
 use common::{TestBus, frame};
-use pipeline::messages::{
-    CommandMode, ForwardModel, LinkPose, Mode, ObjectPose, Origin, RECOGNITION_NOVEL,
-};
 use pipeline::record::{
     CollisionBox, LogReader, LogSummary, McapRecorder, RecorderConfig, run_recorder,
 };
@@ -19,6 +16,7 @@ use pipeline::{
     PaceMode, Pacer, RecognitionPosterior, RetargetedPose, RobotCommand, Stamper, Supervisor,
     Topic, Wire, WorldState,
 };
+use pipeline::{CommandMode, ForwardModel, LinkPose, Mode, ObjectPose, Origin, RECOGNITION_NOVEL};
 
 fn one_of_each(seq: u64) -> Vec<AnyMessage> {
     let t = 2_000_000_000 + seq * 8_333_333;

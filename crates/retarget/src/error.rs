@@ -320,7 +320,10 @@ mod tests {
             source: Box::new(inner),
         };
         assert_eq!(e.line(), Some(7));
-        assert!(e.to_string().starts_with("x.bvh: line 7"));
+        // The file is the message, the cause its source: each said once in a chain.
+        assert_eq!(e.to_string(), "x.bvh");
+        let cause = std::error::Error::source(&e).map(ToString::to_string);
+        assert!(cause.is_some_and(|c| c.starts_with("line 7")));
         assert_eq!(Error::NoSkeleton { frame: 3 }.line(), None);
     }
 }

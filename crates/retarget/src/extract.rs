@@ -48,13 +48,13 @@ use vocabulary::{Dof, DofMask, Joints, NUM_DOF};
 
 /// Wrap an angle to `[−π, π]`.
 #[must_use]
-pub fn wrap_angle(a: f64) -> f64 {
+pub(crate) fn wrap_angle(a: f64) -> f64 {
     a - TAU * (a / TAU).round()
 }
 
 /// The representative of `a` (mod 2π) nearest to `reference`.
 #[must_use]
-pub fn unwrap_near(a: f64, reference: f64) -> f64 {
+pub(crate) fn unwrap_near(a: f64, reference: f64) -> f64 {
     reference + wrap_angle(a - reference)
 }
 
@@ -194,7 +194,7 @@ impl Default for GimbalBand {
 /// continuous with `prev` (see the module documentation). Returns the angles and whether
 /// the gimbal band changed them from the exact decomposition.
 #[must_use]
-pub fn decompose_shoulder(
+pub(crate) fn decompose_shoulder(
     h: &Matrix3<f64>,
     prev: Option<[f64; 3]>,
     band: &GimbalBand,
@@ -243,7 +243,7 @@ fn twist_for(h: &Matrix3<f64>, pitch: f64, roll: f64) -> f64 {
 
 /// The angle of the rotation about y nearest to `m` (its y-axis "swing-free" part).
 #[must_use]
-pub fn angle_about_y(m: &Matrix3<f64>) -> f64 {
+pub(crate) fn angle_about_y(m: &Matrix3<f64>) -> f64 {
     (m[(0, 2)] - m[(2, 0)]).atan2(m[(0, 0)] + m[(2, 2)])
 }
 
@@ -256,6 +256,7 @@ fn rot_y(a: f64) -> Matrix3<f64> {
     Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 }
 
+#[cfg(test)]
 fn rot_x(a: f64) -> Matrix3<f64> {
     let (s, c) = a.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
@@ -508,20 +509,6 @@ fn rest_frame(
     let y = -perp.normalize();
     let z = x.cross(&y);
     Ok(Matrix3::from_columns(&[x, y, z]))
-}
-
-/// Robot forward kinematics of one arm's directions, for tests and diagnostics: the unit
-/// upper-arm and forearm directions in the torso frame for `(pitch, roll, twist, elbow)`.
-#[must_use]
-pub fn arm_directions(
-    pitch: f64,
-    roll: f64,
-    twist: f64,
-    elbow: f64,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let upper = rot_y(pitch) * rot_z(roll) * rot_x(twist);
-    let fore = upper * rot_y(elbow);
-    (upper * Vector3::x(), fore * Vector3::x())
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! are `vocabulary`'s).
 //!
 //! The pipeline of one frame, whatever the teacher ([`TeacherFrame`]): skeleton channels →
-//! [`extract`] (relative rotations torso/upper arm/forearm decomposed onto the robot axes,
+//! [`Extractor`] (relative rotations torso/upper arm/forearm decomposed onto the robot axes,
 //! continuous across frames) → [`LinearMap`] → NaN check → [`JointLimits`](vocabulary::JointLimits) clamp →
 //! [`RetargetedPose`]. The simulated teacher, which already speaks robot DOF, enters at the
 //! linear map through [`TeacherFrame::Joints`].
@@ -30,12 +30,12 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod bvh;
-pub mod error;
-pub mod extract;
-pub mod linear_map;
-pub mod mapping;
-pub mod retargeter;
+mod bvh;
+mod error;
+mod extract;
+mod linear_map;
+mod mapping;
+mod retargeter;
 
 pub use nalgebra;
 
@@ -43,5 +43,5 @@ pub use bvh::{Bvh, Channel, Joint, ParseLimits, Pose, Skeleton};
 pub use error::{Error, Result};
 pub use extract::{ArmJoints, Axes, Extractor, GimbalBand, WaistJoints};
 pub use linear_map::{CalibrationPair, LinearMap};
-pub use mapping::MappingConfig;
+pub use mapping::{AxesNames, CMU_CGSPEED_JSON, MappingConfig};
 pub use retargeter::{RetargetedPose, Retargeter, TeacherFrame, TrajectorySummary};

@@ -33,9 +33,9 @@ use crate::linear_map::LinearMap;
 use vocabulary::JointLimits;
 
 /// The value of the `format` field.
-pub const FORMAT: &str = "hoapimit-retarget-mapping";
+pub(crate) const FORMAT: &str = "hoapimit-retarget-mapping";
 /// The supported `version`.
-pub const VERSION: u32 = 1;
+pub(crate) const VERSION: u32 = 1;
 
 /// The shipped CMU cgspeed → HOAP-2 mapping (the text of
 /// `assets/retarget/cmu_cgspeed_hoap2.json`).
@@ -57,9 +57,9 @@ pub struct AxesNames {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MappingConfig {
-    /// Must be [`FORMAT`].
+    /// Must be `"hoapimit-retarget-mapping"`.
     pub format: String,
-    /// Must be [`VERSION`].
+    /// Must be 1.
     pub version: u32,
     /// Free text.
     #[serde(default)]

@@ -309,7 +309,7 @@ fn bad_streamed_frames_are_typed_errors_and_do_not_break_the_stream() {
 #[test]
 fn mapping_that_does_not_fit_the_skeleton_names_the_field() {
     let bvh = clip();
-    let json = retarget::mapping::CMU_CGSPEED_JSON;
+    let json = retarget::CMU_CGSPEED_JSON;
     let c =
         MappingConfig::from_json_str(&json.replace("\"LeftForeArm\"", "\"LeftElbow\"")).unwrap();
     let e = Retargeter::for_skeleton(bvh.skeleton(), &c).unwrap_err();

@@ -183,7 +183,7 @@ pub(crate) fn object_in_vicon(pose: &Isometry3<f64>) -> ObjectPose {
     let (ax, ay, az) = pose.rotation.euler_angles();
     ObjectPose::new(
         0,
-        pipeline::messages::Origin::Mocap,
+        pipeline::Origin::Mocap,
         [t.x, t.y, t.z, ax, ay, az, 1.0, 1.0, 1.0],
     )
 }
@@ -191,7 +191,7 @@ pub(crate) fn object_in_vicon(pose: &Isometry3<f64>) -> ObjectPose {
 /// The robot-side observation of the box in O_r (scale 1: already normalised).
 pub(crate) fn robot_object(world: &sim::World) -> ObjectPose {
     let s = world.box_observation(&world.robot_origin());
-    ObjectPose::new(0, pipeline::messages::Origin::Robot, s)
+    ObjectPose::new(0, pipeline::Origin::Robot, s)
 }
 
 /// Metadata written into every recording: what replay needs to rebuild the run.

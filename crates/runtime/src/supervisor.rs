@@ -158,15 +158,15 @@ pub fn child_main(name: &str) -> Result<()> {
     })?;
     let run: RunConfig =
         serde_json::from_str(&json).with_context(|| format!("parsing {ENV_RUN}"))?;
-    if std::env::var(pipeline::node::ENV_NODE).ok().as_deref() != Some(name) {
+    if std::env::var(pipeline::ENV_NODE).ok().as_deref() != Some(name) {
         bail!(
             "{} must name the node {name:?}: a node process is started by a pipeline run",
-            pipeline::node::ENV_NODE,
+            pipeline::ENV_NODE,
         );
     }
     match pipeline::child_main(&registry(&run, &Arc::new(Shared::default()))) {
         Some(r) => Ok(r?),
-        None => bail!("{} is not set", pipeline::node::ENV_NODE),
+        None => bail!("{} is not set", pipeline::ENV_NODE),
     }
 }
 

@@ -7,9 +7,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
+use sim::testing::bin_means;
 use sim::{
     Action, ActionKind, ActionPlayer, CollisionGuard, Instructor, PlaybackConfig, RobotModel,
-    Scene, Teacher, World, bin_means,
+    Scene, Teacher, World,
 };
 use vocabulary::Joints;
 

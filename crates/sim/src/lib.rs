@@ -51,16 +51,16 @@
 //! # }
 //! ```
 
-pub mod collision_guard;
+mod collision_guard;
 pub(crate) mod convert;
-pub mod error;
+mod error;
 pub(crate) mod ik;
-pub mod model;
+mod model;
 pub(crate) mod physics;
-pub mod playback;
-pub mod scene;
-pub mod teacher;
-pub mod world;
+mod playback;
+mod scene;
+mod teacher;
+mod world;
 
 pub use collision_guard::{CollisionGuard, DEFAULT_MARGIN, GuardBuilder};
 pub use error::{Error, Result};
@@ -69,7 +69,7 @@ pub use model::{
 };
 pub use playback::{
     ActionPlayer, CollisionPolicy, FrameCommand, PlaybackConfig, PlaybackConfigBuilder,
-    PlaybackResult, bin_means, play_action,
+    PlaybackResult, play_action,
 };
 pub use scene::{
     BoxSpec, ClawSpec, MotorSpec, PhysicsSpec, Placement, ResetNoise, Scene, StationSpec,
@@ -78,6 +78,11 @@ pub use scene::{
 pub use teacher::{
     Action, ActionKind, Demonstration, Instructor, InstructorBuilder, MocapFrame, Teacher, VARIANTS,
 };
+/// Helpers for tests, benchmarks and examples (not for a robot's run).
+pub mod testing {
+    pub use crate::playback::bin_means;
+}
+
 pub use world::{CommandReport, RobotDriver, RobotState, World};
 
 /// Re-exported so that callers use the same nalgebra as the API.

@@ -8,9 +8,10 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::discretizer::{CellKey, Discretizer};
+use crate::discretizer::Discretizer;
 use crate::histogram::{SparseHistogram, check_weight};
 use crate::kernel::Kernel;
+use crate::layout::CellKey;
 use crate::region::Region;
 use crate::{Error, Result};
 

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::discretizer::{CellKey, Layout, check_dim_list};
 use crate::kernel::Kernel;
+use crate::layout::{CellKey, Layout, check_dim_list};
 use crate::region::{BlurredRegion, Region};
 use crate::{Error, Result};
 

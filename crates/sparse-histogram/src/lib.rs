@@ -57,11 +57,13 @@ mod discretizer;
 mod error;
 mod histogram;
 mod kernel;
+mod layout;
 mod region;
 
 pub use conditional::{Conditional, ConditionalTable};
-pub use discretizer::{CellKey, DimKind, DimSpec, Discretizer, DiscretizerBuilder, Layout};
+pub use discretizer::{DimKind, DimSpec, Discretizer, DiscretizerBuilder};
 pub use error::{Error, Result};
 pub use histogram::SparseHistogram;
 pub use kernel::{Kernel, MAX_TAPS};
+pub use layout::{CellKey, Layout};
 pub use region::{BlurredRegion, Region};

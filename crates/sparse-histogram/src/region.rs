@@ -4,8 +4,8 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
-use crate::discretizer::{CellKey, Layout};
 use crate::kernel::Kernel;
+use crate::layout::{CellKey, Layout};
 use crate::{Error, Result};
 
 /// A set of cells on one grid: either a box of index intervals (any dimension may be left

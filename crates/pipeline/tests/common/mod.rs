@@ -37,7 +37,7 @@ impl Drop for TestBus {
 
 /// A frame whose contents depend on `seq`, with awkward floats (NaN payload, -0.0, subnormal).
 pub fn frame(source_id: u32, seq: u64) -> pipeline::MocapFrame {
-    use pipeline::messages::{ObjectPose, Origin};
+    use pipeline::{ObjectPose, Origin};
     let mut f = pipeline::MocapFrame::robot_joints(
         pipeline::Header::new(source_id, seq, 1_000_000_000 + seq * 8_333_333),
         [

@@ -13,7 +13,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use imitation::bayes_selector::{self, ForwardSource};
 use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
-use pipeline::messages::{
+use pipeline::{
     COMMAND_GUARD_BLOCKED, CommandMode, ForwardModel, MAX_ACTIONS, NONE_ID, RECOGNITION_NOVEL,
     UpdateKind,
 };
@@ -749,7 +749,7 @@ impl Node<'_> {
                         .then(|| calibration.teacher_state(&e.object.pose)),
                 }),
                 Some(EventKind::ModeSwitch) => {
-                    use pipeline::messages::Mode as W;
+                    use pipeline::Mode as W;
                     match W::from_code(e.mode) {
                         Some(W::Idle) => Some(imitation::Event::SetMode(Mode::Idle)),
                         Some(W::Mimic) => Some(imitation::Event::SetMode(Mode::Mimic)),
@@ -849,7 +849,7 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         },
     };
     env.mark_ready(ctx.name())?;
-    let inputs: [&dyn pipeline::transport::Input; 4] =
+    let inputs: [&dyn pipeline::Input; 4] =
         [&ports.mocap, &ports.poses, &ports.world, &ports.events];
     ctx.wait_loop(&inputs, Duration::from_millis(100), |_| {
         let r: Result<bool> = node.receive(&ports).and_then(|()| node.advance(&ports));

@@ -75,7 +75,7 @@ impl std::fmt::Display for NodeName {
 }
 
 /// What a node body is handed besides its context: the run, the run's shared state, and its
-/// end of the readiness handshake ([`pipeline::ready`]).
+/// end of the readiness handshake ([`pipeline::ReadyPort`]).
 pub(crate) struct Env {
     pub(crate) run: RunConfig,
     pub(crate) shared: Arc<Shared>,

@@ -6,9 +6,7 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use anyhow::Result;
-use pipeline::messages::{
-    MOCAP_CHANNELS_VALID, MocapKind, POSE_CLAMPED, POSE_CLAMPED_DOF_SHIFT, POSE_HELD,
-};
+use pipeline::{MOCAP_CHANNELS_VALID, MocapKind, POSE_CLAMPED, POSE_CLAMPED_DOF_SHIFT, POSE_HELD};
 use pipeline::{MocapFrame, NodeContext, RetargetedPose, Wire};
 use retarget::{LinearMap, MappingConfig, Retargeter, TeacherFrame};
 

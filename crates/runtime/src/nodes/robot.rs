@@ -11,7 +11,7 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use pipeline::messages::{CommandMode, MAX_LINKS};
+use pipeline::{CommandMode, MAX_LINKS};
 use pipeline::{Event, EventKind, LinkPose, NodeContext, RobotCommand, Stamper, Wire, WorldState};
 
 use super::Env;

@@ -10,7 +10,7 @@ use std::sync::mpsc::{RecvTimeoutError, TryRecvError};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use pipeline::messages::Mode as WireMode;
+use pipeline::Mode as WireMode;
 use pipeline::{
     Event, EventKind, FRAME_PERIOD_NS, Header, MocapFrame, NodeContext, ObjectPose, PaceMode,
     Pacer, Publisher, RobotCommand, Stamper, Subscriber,

@@ -2,9 +2,10 @@
 //! replay of a demonstration on the robot.
 #![allow(dead_code)] // each test binary uses a different part of the harness
 
+use sim::testing::bin_means;
 use sim::{
     CollisionGuard, Demonstration, PlaybackConfig, PlaybackResult, RobotModel, Scene, Teacher,
-    World, bin_means, play_action,
+    World, play_action,
 };
 
 pub(crate) fn lab() -> (Scene, RobotModel) {
