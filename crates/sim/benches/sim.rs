@@ -1,7 +1,7 @@
 //! Hot paths of the robot side, compared with the 120 Hz frame budget (8.33 ms):
 //! one simulated frame (robot + box, all substeps) idle and while squeezing the box,
 //! the teacher's world per frame of a demonstration (push, two-handed lift), one
-//! collision-guard check, forward kinematics of one pose.
+//! collision-guard check, forward kinematics of one pose, the IK of one adapted HMM state.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -119,6 +119,44 @@ fn benches_fn(c: &mut Criterion) {
     }
     c.bench_function("forward_kinematics", |b| {
         b.iter(|| model.forward_kinematics(black_box(&free)))
+    });
+
+    // IK for one HMM state (issue 14's adaptation): both hands of the hug pose moved 3 cm
+    // aside and 2 cm forward (a box not where the teacher's was), warm-started from the
+    // demonstrated pose and pulled toward it.
+    let left = model.chain_to(sim::LinkId::LHand).expect("chain");
+    let right = model.chain_to(sim::LinkId::RHand).expect("chain");
+    let hand = kinematics::nalgebra::Point3::origin();
+    let offset = kinematics::nalgebra::Vector3::new(0.02, 0.03, 0.0);
+    let targets = [
+        (
+            &left,
+            kinematics::Target {
+                point: hand,
+                goal: left.point(&free, &hand) + offset,
+            },
+        ),
+        (
+            &right,
+            kinematics::Target {
+                point: hand,
+                goal: right.point(&free, &hand) + offset,
+            },
+        ),
+    ];
+    let config = kinematics::IkConfig::default();
+    let s = kinematics::solve(&targets, model.limits(), &free, &free, &config).expect("ik");
+    println!(
+        "ik_one_state: {} iterations, {:.3} mm left, converged {}",
+        s.iterations,
+        s.error_m * 1e3,
+        s.converged
+    );
+    c.bench_function("ik_one_state_two_hands", |b| {
+        b.iter(|| {
+            kinematics::solve(black_box(&targets), model.limits(), &free, &free, &config)
+                .expect("ik")
+        })
     });
 }
 

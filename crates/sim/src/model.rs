@@ -615,6 +615,56 @@ impl RobotModel {
         &self.limits
     }
 
+    /// The serial chain from the base frame O_r (pelvis) to link `end`, for
+    /// [`kinematics`]: the URDF tree is rooted at the torso, so the chain first runs down the
+    /// pelvis's branch reversed (the waist with sign −1), then out to `end`. Its forward
+    /// kinematics equals [`RobotModel::forward_kinematics`] (tested).
+    ///
+    /// # Errors
+    /// [`Error::Config`] if `end` is not below the torso, or the chain is refused.
+    pub fn chain_to(&self, end: LinkId) -> Result<kinematics::Chain> {
+        use kinematics::Element;
+        // Joints from the torso down to `link`, root first.
+        let path = |link: LinkId| -> Option<Vec<&JointSpec>> {
+            let mut out = Vec::new();
+            let mut at = link;
+            while at != LinkId::Torso {
+                let j = self.joints.iter().find(|j| j.child == at)?;
+                out.push(j);
+                at = j.parent;
+            }
+            out.reverse();
+            Some(out)
+        };
+        let bad = || Error::Config {
+            field: "chain end",
+            reason: format!("link {} is not below the torso", end.urdf_name()),
+        };
+        let down = path(end).ok_or_else(bad)?;
+        let pelvis = path(LinkId::Pelvis).ok_or_else(bad)?;
+        let revolute = |j: &JointSpec, sign: f64| {
+            j.axis.zip(j.dof).map(|(axis, d)| Element::Revolute {
+                dof: vocabulary::Dof::ALL[d],
+                axis,
+                sign,
+            })
+        };
+        let mut elements = Vec::new();
+        // Pelvis → torso: each joint of the pelvis's branch undone, last first.
+        for j in pelvis.iter().rev() {
+            elements.extend(revolute(j, -1.0));
+            elements.push(Element::Fixed(j.origin.inverse()));
+        }
+        for j in &down {
+            elements.push(Element::Fixed(j.origin));
+            elements.extend(revolute(j, 1.0));
+        }
+        kinematics::Chain::new(elements).map_err(|e| Error::Config {
+            field: "chain",
+            reason: e.to_string(),
+        })
+    }
+
     /// Total mass, kg.
     #[must_use]
     pub fn total_mass(&self) -> f64 {
@@ -801,6 +851,77 @@ mod tests {
     #[test]
     fn urdf_limits_are_the_design_table() {
         assert_eq!(model().limits(), &JointLimits::HOAP2);
+    }
+
+    /// The hands' chains give the model's forward kinematics, for any pose.
+    #[test]
+    fn hand_chains_give_the_models_forward_kinematics() {
+        let m = model();
+        for (k, end) in [LinkId::LHand, LinkId::RHand, LinkId::LForearm]
+            .into_iter()
+            .enumerate()
+        {
+            let chain = m.chain_to(end).unwrap();
+            assert_eq!(chain.dofs().count(), 5, "waist + 4 arm DOF");
+            for i in 0..20 {
+                let q: Joints = std::array::from_fn(|d| ((i * 9 + d + k) as f64 * 0.37).sin());
+                let fk = m.forward_kinematics(&q)[end.index()];
+                let local = nalgebra::Point3::new(0.01, -0.02, 0.03);
+                let d = (chain.point(&q, &local) - fk * local).norm();
+                assert!(d < 1e-12, "{end:?} pose {i}: {d}");
+            }
+        }
+        assert_eq!(
+            m.chain_to(LinkId::Torso)
+                .unwrap()
+                .dofs()
+                .iter()
+                .collect::<Vec<_>>(),
+            vec![vocabulary::Dof::WaistPitch],
+            "from the pelvis, the torso is one reversed waist away"
+        );
+    }
+
+    /// The HOAP-2's own chains: both hands of a hugging pose (its shoulder rolls 1.3° from
+    /// their limits) moved 1–3 cm forward, back, up or aside are reached within 0.1 mm, inside
+    /// the URDF limits, from the pose itself: the limited rolls' share goes to the other DOF.
+    #[test]
+    fn the_ik_reaches_both_hands_moved_a_few_centimetres() {
+        let m = model();
+        let (l, r) = (
+            m.chain_to(LinkId::LHand).unwrap(),
+            m.chain_to(LinkId::RHand).unwrap(),
+        );
+        let hug = [0.0, 0.45, 0.04, 1.51, -0.48, 0.45, -0.04, -1.51, -0.48];
+        let hand = nalgebra::Point3::origin();
+        for offset in [
+            Vector3::new(0.02, 0.0, 0.0),
+            Vector3::new(-0.02, 0.0, 0.01),
+            Vector3::new(0.0, 0.01, 0.0),
+            Vector3::new(0.0, -0.01, 0.0),
+            Vector3::new(0.0, 0.03, 0.0),
+        ] {
+            let targets = [
+                (
+                    &l,
+                    kinematics::Target {
+                        point: hand,
+                        goal: l.point(&hug, &hand) + offset,
+                    },
+                ),
+                (
+                    &r,
+                    kinematics::Target {
+                        point: hand,
+                        goal: r.point(&hug, &hand) + offset,
+                    },
+                ),
+            ];
+            let s =
+                kinematics::solve(&targets, m.limits(), &hug, &hug, &Default::default()).unwrap();
+            assert!(s.converged && s.error_m < 1e-4, "{offset:?}: {s:?}");
+            assert!(m.limits().contains(&s.q));
+        }
     }
 
     /// The DESIGN.md table, row by row.
