@@ -11,6 +11,9 @@ const FADE_M: f64 = 0.01;
 /// The damping's floor, m² (keeps `J Jᵀ + λ² I` positive definite at singular poses).
 const MIN_DAMPING2: f64 = 1e-10;
 
+/// The pose has settled when no DOF moved more than this in an iteration, rad (0.006°).
+const SETTLED_RAD: f64 = 1e-4;
+
 /// One position goal: point `point` of the chain's end frame should be at `goal` (base
 /// frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,7 +48,7 @@ impl Default for IkConfig {
     fn default() -> Self {
         Self {
             damping: 0.005,
-            posture_gain: 0.2,
+            posture_gain: 0.5,
             free: DofMask::ALL,
             max_step: 0.3,
             tolerance_m: 1e-4,
@@ -137,7 +140,7 @@ pub fn solve(
             .0;
         iterations += 1;
         let moved = (0..NUM_DOF).fold(0.0f64, |m, i| m.max((q[i] - before[i]).abs()));
-        if error_m <= config.tolerance_m && moved < 1e-6 {
+        if error_m <= config.tolerance_m && moved < SETTLED_RAD {
             break;
         }
     }
