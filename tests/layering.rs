@@ -5,8 +5,9 @@
 
 use std::collections::BTreeSet;
 
-const ALGORITHMS: [&str; 5] = [
+const ALGORITHMS: [&str; 6] = [
     "hmm",
+    "kinematics",
     "sparse-histogram",
     "bayes-selector",
     "retarget",

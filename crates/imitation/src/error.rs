@@ -20,6 +20,9 @@ pub enum Error {
     /// A grid operation failed outside the selector (building a goal region).
     #[error(transparent)]
     Grid(#[from] sparse_histogram::Error),
+    /// The inverse kinematics refused an adaptation's input (a non-finite pose or target).
+    #[error(transparent)]
+    Kinematics(#[from] kinematics::Error),
     /// A setting is outside its documented range.
     #[error("invalid setting {field}: {reason}")]
     InvalidConfig {
@@ -118,7 +121,7 @@ pub enum Error {
     },
     /// The file is a model in a format version this build cannot read.
     #[error(
-        "{path}: model format {found:?} is not supported (this build reads v{supported})",
+        "{path}: model format {found:?} is not supported (this build reads v1 to v{supported})",
         path = path.display()
     )]
     UnknownVersion {

@@ -4,12 +4,16 @@
 
 use bayes_selector::{Decision, ForwardSource, Target};
 use hmm::{OnlineRecognizer, ReplayPlan};
+use std::collections::VecDeque;
+
 use serde::{Deserialize, Serialize};
 use vocabulary::ActionId;
 
+use crate::adapt::Adapted;
 use crate::config::{Config, Rearm};
 use crate::error::{Error, Result, check_finite};
 use crate::model::{Attempt, Model, ModelUpdate, State, WorldChange};
+use crate::offsets::{Body, TrackPoint};
 use crate::segmenter::{DiscardReason, Segment, SegmentEvent, Segmenter, Trigger};
 
 /// The system's mode (§II: mimicry, watching, imitation).
@@ -226,8 +230,12 @@ pub enum Output {
     PlayRequest {
         /// The action.
         action: ActionId,
-        /// Its waypoints and dwell times.
+        /// Its waypoints and dwell times, as demonstrated (blind replay).
         plan: ReplayPlan,
+        /// The plan adapted to where the box is now ([`crate::adapt`]), when adaptation is on
+        /// ([`Learner::set_adapt`]) and the action has hand offsets. The robot side plays it
+        /// if it is reachable and passes the collision guard, else `plan`.
+        adapted: Option<Box<Adapted>>,
     },
     /// An attempt finished and P_r learned from it.
     AttemptResult(AttemptResult),
@@ -280,6 +288,11 @@ pub struct Learner {
     /// start state of an automatic segment, which begins up to W frames back).
     objects: Vec<Option<State>>,
     segment_start_object: Option<State>,
+    /// The teacher's object at segmenter frames `track_from..`: the box track of the open
+    /// segment (and, between segments, of the last W frames an automatic start reaches back).
+    track: VecDeque<Option<State>>,
+    track_from: u64,
+    adapt: bool,
     robot: Option<RobotObservation>,
     armed: bool,
     blocked_reported: bool,
@@ -303,11 +316,31 @@ impl Learner {
             teacher_object: None,
             objects: vec![None; w],
             segment_start_object: None,
+            track: VecDeque::new(),
+            track_from: 0,
+            adapt: false,
             robot: None,
             armed: false,
             blocked_reported: false,
             pending: None,
         })
+    }
+
+    /// Sets the robot body the hand offsets are learned on ([`Model::set_body`]).
+    pub fn set_body(&mut self, body: Option<Body>) {
+        self.model.set_body(body);
+    }
+
+    /// Whether play requests carry a plan adapted to the box (off by default; needs a body
+    /// and learned offsets).
+    pub fn set_adapt(&mut self, on: bool) {
+        self.adapt = on;
+    }
+
+    /// Whether adaptation is on.
+    #[must_use]
+    pub fn adapt(&self) -> bool {
+        self.adapt
     }
 
     /// A learner with empty databases.
@@ -435,9 +468,38 @@ impl Learner {
             return Ok(());
         }
         let w = self.objects.len() as u64;
-        let slot = (self.segmenter.frames_seen() % w) as usize;
+        let index = self.segmenter.frames_seen();
+        let slot = (index % w) as usize;
         self.objects[slot] = self.teacher_object;
-        let event = self.segmenter.push(f.capture_ns, &f.joints)?;
+        if self.track_from + self.track.len() as u64 != index {
+            self.track.clear();
+            self.track_from = index;
+        }
+        self.track.push_back(self.teacher_object);
+        let event = match self.segmenter.push(f.capture_ns, &f.joints) {
+            Ok(e) => e,
+            Err(e) => {
+                self.track.pop_back();
+                return Err(e);
+            }
+        };
+        let result = self.on_pushed(f, event, out);
+        if !self.segmenter.in_segment() {
+            while self.track.len() as u64 > w {
+                self.track.pop_front();
+                self.track_from += 1;
+            }
+        }
+        result
+    }
+
+    fn on_pushed(
+        &mut self,
+        f: &TeacherFrame,
+        event: Option<SegmentEvent>,
+        out: &mut Vec<Output>,
+    ) -> Result<()> {
+        let w = self.objects.len() as u64;
         match event {
             Some(SegmentEvent::Started {
                 frame,
@@ -519,9 +581,32 @@ impl Learner {
         Ok(())
     }
 
+    /// The box track of frames `start..start + n`: each frame's object, a frame without one
+    /// taking the previous seen (or, before any, the first seen); `None` if the box was never
+    /// seen or the frames are no longer buffered.
+    fn track_of(&self, start: u64, n: usize) -> Option<Vec<TrackPoint>> {
+        let from = usize::try_from(start.checked_sub(self.track_from)?).ok()?;
+        if from + n > self.track.len() {
+            return None;
+        }
+        let frames = self.track.range(from..from + n);
+        let mut last = *frames.clone().flatten().next()?;
+        Some(
+            frames
+                .map(|o| {
+                    if let Some(o) = o {
+                        last = *o;
+                    }
+                    [last[0], last[1], last[2], last[5]]
+                })
+                .collect(),
+        )
+    }
+
     fn on_closed(&mut self, segment: Segment, out: &mut Vec<Output>) -> Result<()> {
         let s_start = self.segment_start_object.take();
         let s_end = self.teacher_object;
+        let track = self.track_of(segment.start_frame, segment.len());
         let (start_ns, end_ns, n_frames) = (segment.start_ns, segment.end_ns, segment.len());
         self.recognizer.reset();
         let seq = match segment.into_sequence() {
@@ -555,7 +640,7 @@ impl Learner {
             }),
             _ => None,
         };
-        match self.model.watch(seq, world.as_ref()) {
+        match self.model.watch_tracked(seq, world.as_ref(), track) {
             Ok(w) => {
                 out.push(Output::SegmentClosed(SegmentClosed {
                     action: w.assignment.action,
@@ -689,8 +774,17 @@ impl Learner {
         });
         self.armed = false;
         self.blocked_reported = false;
+        let adapted = if self.adapt {
+            self.model.adapt_plan(action, &o.object)?.map(Box::new)
+        } else {
+            None
+        };
         out.push(Output::Decision(decision));
-        out.push(Output::PlayRequest { action, plan });
+        out.push(Output::PlayRequest {
+            action,
+            plan,
+            adapted,
+        });
         Ok(())
     }
 

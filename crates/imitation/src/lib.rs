@@ -72,17 +72,21 @@
 //! ```
 #![warn(missing_docs)]
 
+mod adapt;
 mod config;
 mod error;
 mod learner;
 mod model;
+mod offsets;
 mod persist;
 mod rng;
 mod segmenter;
 
 pub use bayes_selector;
 pub use hmm;
+pub use kinematics;
 
+pub use adapt::{Adapted, MAX_ERROR_M, StateFit, adapt};
 pub use config::{Config, ConfigBuilder, GoalTolerance, Rearm};
 pub use error::{Error, Result};
 pub use learner::{
@@ -92,6 +96,10 @@ pub use learner::{
 pub use model::{
     ActionSummary, Attempt, AttemptRecord, CapturedGoal, Demonstration, Model, ModelUpdate, State,
     Summary, Watched, WorldChange,
+};
+pub use offsets::{
+    ActionOffsets, Body, BoxPose, CONTACT_M, FAR_M, HANDS, HandStats, MIN_BODY_SPREAD_M,
+    SPREAD_RATIO, StateOffsets, TrackPoint,
 };
 pub use persist::{FORMAT_VERSION, MAGIC, temp_path};
 pub use rng::SplitMix64;

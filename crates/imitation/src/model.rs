@@ -10,8 +10,10 @@ use hmm::{Assignment, GestureDatabase, ReplayPlan, Sequence};
 use serde::{Deserialize, Serialize};
 use vocabulary::ActionId;
 
+use crate::adapt::{Adapted, adapt};
 use crate::config::Config;
 use crate::error::{Error, Result, check_finite};
+use crate::offsets::{ActionOffsets, Body, TrackPoint, learn};
 use crate::rng::SplitMix64;
 use vocabulary::OBSERVATION_LEN;
 use vocabulary::Selection;
@@ -236,6 +238,20 @@ pub struct Model {
     pub(crate) episode: u32,
     pub(crate) attempts: Vec<AttemptRecord>,
     pub(crate) rng: SplitMix64,
+    /// Hand offsets per action (the Action database's part of the first extension).
+    pub(crate) offsets: Vec<ActionOffsets>,
+    /// The box track of every sequence of every action, aligned with the gesture database's
+    /// sequences (`None`: the box was not seen, or the file predates tracks).
+    pub(crate) tracks: Vec<ActionTracks>,
+    /// The robot the offsets are learned on (not persisted: it comes from the robot model).
+    pub(crate) body: Option<Body>,
+}
+
+/// The box tracks of one action's sequences (see [`Model::watch_tracked`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct ActionTracks {
+    pub(crate) action: ActionId,
+    pub(crate) tracks: Vec<Option<Vec<TrackPoint>>>,
 }
 
 impl Model {
@@ -261,6 +277,9 @@ impl Model {
             active_goal: None,
             episode: 0,
             attempts: Vec::new(),
+            offsets: Vec::new(),
+            tracks: Vec::new(),
+            body: None,
         })
     }
 
@@ -298,6 +317,39 @@ impl Model {
     #[must_use]
     pub fn attempts(&self) -> &[AttemptRecord] {
         &self.attempts
+    }
+    /// The robot the hand offsets are learned on and plans adapted for.
+    #[must_use]
+    pub fn body(&self) -> Option<&Body> {
+        self.body.as_ref()
+    }
+    /// Sets the robot body: from now on every watched demonstration with a box track updates
+    /// its action's hand offsets ([`crate::offsets`]), and [`Model::adapt_plan`] can adapt.
+    /// Offsets already learned (e.g. loaded) are kept.
+    pub fn set_body(&mut self, body: Option<Body>) {
+        self.body = body;
+    }
+    /// Every action's learned hand offsets, by action id.
+    #[must_use]
+    pub fn offsets(&self) -> &[ActionOffsets] {
+        &self.offsets
+    }
+    /// One action's learned hand offsets, if any.
+    #[must_use]
+    pub fn action_offsets(&self, action: ActionId) -> Option<&ActionOffsets> {
+        self.offsets.iter().find(|o| o.action == action)
+    }
+    /// The replay plan of `action` adapted to the box at `s_now` (O_r) — [`crate::adapt`].
+    /// `None` when there is no body or the action has no offsets (nothing to adapt with).
+    ///
+    /// # Errors
+    /// Unknown action; an inconsistent plan; IK refusing non-finite input.
+    pub fn adapt_plan(&self, action: ActionId, s_now: &State) -> Result<Option<Adapted>> {
+        let (Some(body), Some(offsets)) = (&self.body, self.action_offsets(action)) else {
+            return Ok(None);
+        };
+        let plan = self.replay_plan(action)?;
+        Ok(Some(adapt(body, offsets, &plan, &body.box_pose(s_now))?))
     }
     /// The current world episode (incremented by every world reset).
     #[must_use]
@@ -343,6 +395,35 @@ impl Model {
     /// Bad states ([`Model::check_state`]) are refused before anything changes; gesture
     /// database errors (too short, wrong dimension, training failure) leave it unchanged.
     pub fn watch(&mut self, seq: Sequence, world: Option<&WorldChange>) -> Result<Watched> {
+        self.watch_tracked(seq, world, None)
+    }
+
+    /// [`Model::watch`] with the box's track over the sequence's frames (one point per frame,
+    /// in the learner's state coordinates): with a body set, the action's hand offsets are
+    /// relearned from all its tracked sequences under the retrained HMM.
+    ///
+    /// # Errors
+    /// As [`Model::watch`]; a track whose length is not the sequence's is refused first.
+    pub fn watch_tracked(
+        &mut self,
+        seq: Sequence,
+        world: Option<&WorldChange>,
+        track: Option<Vec<TrackPoint>>,
+    ) -> Result<Watched> {
+        if let Some(t) = &track {
+            if t.len() != seq.len() {
+                return Err(Error::Inconsistent {
+                    what: format!(
+                        "a box track of {} points for a demonstration of {} frames",
+                        t.len(),
+                        seq.len()
+                    ),
+                });
+            }
+            for p in t {
+                check_finite("box track", p)?;
+            }
+        }
         if seq.dim() != vocabulary::NUM_DOF {
             return Err(Error::DimensionMismatch {
                 input: "demonstration",
@@ -357,6 +438,7 @@ impl Model {
         let n_frames = seq.len();
         let assignment = self.actions.observe(seq)?;
         let a = assignment.action;
+        self.learn_offsets(a, track)?;
         let mut updates = Vec::with_capacity(4);
         updates.push(if assignment.created {
             ModelUpdate::NewAction { action: a }
@@ -613,6 +695,42 @@ impl Model {
     }
 
     /// Checks the invariants between the databases (run on every load).
+    /// Records `track` for the sequence just assigned to `a` (aligned with the gesture
+    /// database's sequences, which a cap may have shortened from the front) and, with a body,
+    /// relearns the action's offsets.
+    fn learn_offsets(&mut self, a: ActionId, track: Option<Vec<TrackPoint>>) -> Result<()> {
+        let action = self.actions.action(a)?;
+        let n = action.sequences.len();
+        let k = match self.tracks.iter().position(|t| t.action == a) {
+            Some(k) => k,
+            None => {
+                self.tracks.push(ActionTracks {
+                    action: a,
+                    tracks: Vec::new(),
+                });
+                self.tracks.len() - 1
+            }
+        };
+        let tracks = &mut self.tracks[k].tracks;
+        tracks.push(track);
+        if tracks.len() > n {
+            tracks.drain(..tracks.len() - n);
+        }
+        while tracks.len() < n {
+            tracks.insert(0, None);
+        }
+        let Some(body) = &self.body else {
+            return Ok(());
+        };
+        let learned = learn(body, a, &action.hmm, &action.sequences, tracks)?;
+        self.offsets.retain(|o| o.action != a);
+        if let Some(o) = learned {
+            let at = self.offsets.partition_point(|o| o.action < a);
+            self.offsets.insert(at, o);
+        }
+        Ok(())
+    }
+
     fn validate(&self) -> Result<()> {
         let bad = |what: String| Err(Error::Inconsistent { what });
         if self.actions.config() != &self.config.gesture_db {
@@ -650,6 +768,51 @@ impl Model {
             }
             self.check_state("demonstration start state", &d.change.s_start)?;
             self.check_state("demonstration end state", &d.change.s_end)?;
+        }
+        for o in &self.offsets {
+            let Ok(action) = self.actions.action(o.action) else {
+                return bad(format!("hand offsets name unknown action {}", o.action));
+            };
+            if o.states.len() != action.hmm.n_states() {
+                return bad(format!(
+                    "action {}: hand offsets for {} states, the HMM has {}",
+                    o.action,
+                    o.states.len(),
+                    action.hmm.n_states()
+                ));
+            }
+        }
+        for t in &self.tracks {
+            let Ok(action) = self.actions.action(t.action) else {
+                return bad(format!("box tracks name unknown action {}", t.action));
+            };
+            if t.tracks.len() > action.sequences.len() {
+                return bad(format!(
+                    "action {}: {} box tracks for {} sequences",
+                    t.action,
+                    t.tracks.len(),
+                    action.sequences.len()
+                ));
+            }
+            for (i, (tr, seq)) in t
+                .tracks
+                .iter()
+                .rev()
+                .zip(action.sequences.iter().rev())
+                .enumerate()
+            {
+                if let Some(tr) = tr
+                    && tr.len() != seq.len()
+                {
+                    return bad(format!(
+                        "action {}: the box track of its sequence {} has {} points for {} frames",
+                        t.action,
+                        action.sequences.len() - 1 - i,
+                        tr.len(),
+                        seq.len()
+                    ));
+                }
+            }
         }
         for (i, g) in self.goals.iter().enumerate() {
             if g.id as usize != i {
@@ -699,6 +862,8 @@ struct ModelReprRef<'a> {
     episode: u32,
     attempts: &'a [AttemptRecord],
     rng: SplitMix64,
+    offsets: &'a [ActionOffsets],
+    tracks: &'a [ActionTracks],
 }
 
 /// The serialised form, owned for reading.
@@ -714,6 +879,12 @@ struct ModelRepr {
     episode: u32,
     attempts: Vec<AttemptRecord>,
     rng: SplitMix64,
+    /// Absent in format v1 (nothing is adapted).
+    #[serde(default)]
+    offsets: Vec<ActionOffsets>,
+    /// Absent in format v1.
+    #[serde(default)]
+    tracks: Vec<ActionTracks>,
 }
 
 impl Serialize for Model {
@@ -736,6 +907,8 @@ impl Serialize for Model {
             episode: self.episode,
             attempts: &self.attempts,
             rng: self.rng,
+            offsets: &self.offsets,
+            tracks: &self.tracks,
         }
         .serialize(s)
     }
@@ -763,6 +936,9 @@ impl TryFrom<ModelRepr> for Model {
             episode: r.episode,
             attempts: r.attempts,
             rng: r.rng,
+            offsets: r.offsets,
+            tracks: r.tracks,
+            body: None,
         };
         for g in r.goals {
             m.check_state("goal state", &g.centre)?;

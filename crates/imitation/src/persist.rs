@@ -2,7 +2,7 @@
 //! save (temporary file in the same directory, fsync, rename, fsync of the directory).
 //!
 //! ```text
-//! hoapimit-model v1 crc32=1a2b3c4d len=123456\n
+//! hoapimit-model v2 crc32=1a2b3c4d len=123456\n
 //! {"config":{...},"actions":{...},...}          ← exactly `len` bytes, CRC-32 (IEEE) = crc32
 //! ```
 //!
@@ -24,8 +24,13 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::model::Model;
 
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes. It also reads version 1 (before hand offsets and
+/// box tracks, issue 14): such a file loads with no offsets, so nothing is adapted until the
+/// actions are demonstrated again.
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The versions this build reads.
+const READS: [&str; 2] = ["v1", "v2"];
 
 /// First word of every model file.
 pub const MAGIC: &str = "hoapimit-model";
@@ -92,7 +97,7 @@ impl Model {
             });
         }
         let version = fields.next().unwrap_or("");
-        if version != format!("v{FORMAT_VERSION}") {
+        if !READS.contains(&version) {
             return Err(Error::UnknownVersion {
                 path: path_buf(),
                 found: version.to_string(),

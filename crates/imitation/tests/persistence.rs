@@ -133,16 +133,41 @@ fn corruption_is_caught_by_the_checksum() {
     names_file(&e, &path);
 }
 
+/// A file of format v1 (before hand offsets, issue 14) loads, with no offsets: nothing is
+/// adapted until the actions are demonstrated again.
+#[test]
+fn a_version_1_file_loads_without_hand_offsets() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("old.db");
+    let m = model();
+    let bytes = m.to_bytes().unwrap();
+    // The v2 fields are the body's last two: cut them off.
+    let body = std::str::from_utf8(body_of(&bytes)).unwrap();
+    let cut = body.rfind(",\"offsets\":").unwrap();
+    assert!(body[cut..].contains(",\"tracks\":"));
+    let old = format!("{}}}", &body[..cut]).into_bytes();
+    fs::write(&path, framed("v1", &old)).unwrap();
+    let loaded = Model::load(&path).unwrap();
+    assert!(loaded.offsets().is_empty());
+    assert_eq!(loaded.actions(), m.actions());
+    assert_eq!(loaded.summary(), m.summary());
+}
+
 #[test]
 fn unknown_versions_and_foreign_files_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("future.db");
     let bytes = model().to_bytes().unwrap();
-    fs::write(&path, framed("v2", body_of(&bytes))).unwrap();
+    fs::write(&path, framed("v3", body_of(&bytes))).unwrap();
     let e = Model::load(&path).unwrap_err();
     assert!(
-        matches!(&e, Error::UnknownVersion { found, supported: 1, .. } if found == "v2"),
+        matches!(&e, Error::UnknownVersion { found, supported: 2, .. } if found == "v3"),
         "{e:?}"
+    );
+    assert!(
+        e.to_string()
+            .contains("\"v3\" is not supported (this build reads v1 to v2)"),
+        "{e}"
     );
     names_file(&e, &path);
 
