@@ -232,6 +232,8 @@ pub(crate) fn run(args: &MimicArgs) -> Result<()> {
         stop_on_idle: true,
         record: args.record.clone(),
         run_dir: session::run_dir(&prefix)?,
+        // Mimicry plays no action.
+        adapt: false,
     };
     let (_, model) = run.load_scene()?;
     let collected = Arc::new(Mutex::new(None));

@@ -81,6 +81,9 @@ pub(crate) struct Iteration {
     /// Box height change, m (O_r).
     pub(crate) rise_m: f64,
     pub(crate) terms: Vec<Term>,
+    /// How the plan was adapted to the box (absent with `--adapt off`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) adaptation: Option<runtime::AttemptAdaptation>,
 }
 
 /// One action the database found.
@@ -141,6 +144,7 @@ fn iteration_row(r: &IterationRow, hands: &BTreeMap<u32, Option<u8>>) -> Iterati
                 forward_model: s.forward_model,
             })
             .collect(),
+        adaptation: r.adaptation.clone(),
     }
 }
 
@@ -526,6 +530,7 @@ mod tests {
             n_robot: 0,
             rise_m: 0.0,
             terms: Vec::new(),
+            adaptation: None,
         }
     }
 

@@ -7,6 +7,7 @@
 mod instructors;
 mod lift;
 mod multistep;
+mod offsets;
 pub(crate) mod plot;
 mod push;
 
@@ -46,6 +47,11 @@ enum Which {
     /// that goal, the robot must aim at the intermediate state first, then go on from where
     /// its push left the box, with no reset in between.
     Multistep(Common),
+    /// Issue 14: the robot acts on a box placed up to 5 cm from the teacher's start (a 5 × 5
+    /// grid), every push and the two-handed lift 20 times per cell, blind beside adapted
+    /// (hand offsets in the box's frame and inverse kinematics); success per cell and a
+    /// heat map.
+    Offsets(Common),
     /// push, lift, instructors and multistep one after the other (the README's figures:
     /// `experiment all --out docs/figures --no-log`).
     All(Common),
@@ -86,6 +92,13 @@ pub(crate) struct Common {
     /// Pace the teacher at 120 Hz instead of as fast as the nodes go.
     #[arg(long)]
     pub(crate) realtime: bool,
+    /// Adapt each chosen action to where the box is; `off` replays blindly, as the paper
+    /// does (and reproduces the results of the releases before adaptation).
+    #[arg(long, value_enum, default_value_t = session::OnOff::On)]
+    pub(crate) adapt: session::OnOff,
+    /// `offsets` only: robot attempts per cell and action (default 20).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub(crate) attempts: Option<u32>,
 }
 
 /// `sim_s / wall_s`: how many times faster than real time a run simulated the lab.
@@ -108,7 +121,7 @@ pub(crate) struct Outcome {
 }
 
 #[allow(clippy::disallowed_methods)] // the binary owns the wall clock (for the summary only)
-fn wall() -> std::time::Instant {
+pub(crate) fn wall() -> std::time::Instant {
     std::time::Instant::now()
 }
 
@@ -182,6 +195,7 @@ pub(crate) fn run_pipeline_with(
         stop_on_idle: max_attempts.is_none(),
         record: log.clone(),
         run_dir,
+        adapt: c.adapt.on(),
     };
     let start = wall();
     let bar = (c.seeds == 1 && !c.json)
@@ -443,6 +457,7 @@ pub(crate) fn run(args: &ExperimentArgs) -> Result<()> {
         Which::Lift(c) => run_seeds::<lift::Lift>(c),
         Which::Instructors(c) => run_seeds::<instructors::Instructors>(c),
         Which::Multistep(c) => run_seeds::<multistep::Multistep>(c),
+        Which::Offsets(c) => run_seeds::<offsets::Offsets>(c),
         Which::All(c) => {
             run_seeds::<push::Push>(c)?;
             run_seeds::<lift::Lift>(c)?;

@@ -523,3 +523,90 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// One grid of success rates over box offsets: `rates[(dx mm, dy mm)]` in [0, 1] on the
+/// square cells centred on `axis_cm` (both axes).
+#[derive(Debug, Clone)]
+pub(crate) struct HeatPanel {
+    pub(crate) title: String,
+    pub(crate) axis_cm: Vec<f64>,
+    pub(crate) rates: std::collections::BTreeMap<(i64, i64), f64>,
+}
+
+/// Panels of success per cell in `columns` columns (the offsets experiment: blind beside
+/// adapted), red (0 %) through yellow to green (100 %), each cell labelled with its rate.
+/// Δy grows to the robot's left, drawn leftwards (a top view from behind the robot).
+#[derive(Debug, Clone)]
+pub(crate) struct HeatmapFigure {
+    pub(crate) title: String,
+    pub(crate) columns: usize,
+    pub(crate) panels: Vec<HeatPanel>,
+}
+
+/// Red → yellow → green for 0 → 0.5 → 1.
+fn rate_colour(r: f64) -> RGBColor {
+    let r = r.clamp(0.0, 1.0);
+    let (red, green) = if r < 0.5 {
+        (220.0, 60.0 + 380.0 * r)
+    } else {
+        (220.0 - 360.0 * (r - 0.5), 250.0 - 60.0 * (r - 0.5))
+    };
+    RGBColor(red as u8, green as u8, 70)
+}
+
+impl Figure for HeatmapFigure {
+    fn size(&self) -> (u32, u32) {
+        let rows = self.panels.len().div_ceil(self.columns.max(1)) as u32;
+        (420 * self.columns.max(1) as u32, 60 + 380 * rows)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let root = root.titled(&self.title, ("sans-serif", 20))?;
+        let cols = self.columns.max(1);
+        let rows = self.panels.len().div_ceil(cols).max(1);
+        let areas = root.split_evenly((rows, cols));
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            let step = panel
+                .axis_cm
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min);
+            let half = if step.is_finite() { 0.5 * step } else { 1.0 };
+            let lo = panel.axis_cm.first().copied().unwrap_or(0.0) - half;
+            let hi = panel.axis_cm.last().copied().unwrap_or(0.0) + half;
+            // Horizontal: −Δy (the robot's left drawn on the left); vertical: Δx.
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(48)
+                .build_cartesian_2d(-hi..-lo, lo..hi)?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc("Δy, cm (robot's left ←)")
+                .y_desc("Δx, cm (away from the robot)")
+                .x_label_formatter(&|v| format!("{:.1}", -v + 0.0))
+                .y_label_formatter(&|v| format!("{v:.1}"))
+                .label_style(("sans-serif", 13))
+                .draw()?;
+            for (&(dx, dy), &rate) in &panel.rates {
+                let (x, y) = (-(dy as f64) / 10.0, dx as f64 / 10.0);
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(x - half, y - half), (x + half, y + half)],
+                    rate_colour(rate).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    format!("{:.0}", 100.0 * rate),
+                    (x - 0.45 * half, y + 0.2 * half),
+                    ("sans-serif", 14),
+                )))?;
+            }
+        }
+        Ok(())
+    }
+}

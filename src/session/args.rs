@@ -46,6 +46,26 @@ pub(crate) struct PipelineArgs {
     /// time by default.
     #[arg(long)]
     pub(crate) interactive: bool,
+    /// Adapt each chosen action to where the box is (hand offsets learned in the box's frame
+    /// and inverse kinematics, README "Adaptation"); `off` replays the demonstrated joint
+    /// angles blindly, as the paper does. Watching learns the offsets either way.
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    pub(crate) adapt: OnOff,
+}
+
+/// A switch on the command line: `on` or `off`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum OnOff {
+    /// Enabled.
+    On,
+    /// Disabled.
+    Off,
+}
+
+impl OnOff {
+    pub(crate) fn on(self) -> bool {
+        self == OnOff::On
+    }
 }
 
 impl PipelineArgs {

@@ -18,7 +18,9 @@ mod scripts;
 mod summary;
 mod terminal;
 
-pub(crate) use args::{ImitateArgs, NodeArgs, PipelineArgs, ReplayArgs, SessionArgs, WatchArgs};
+pub(crate) use args::{
+    ImitateArgs, NodeArgs, OnOff, PipelineArgs, ReplayArgs, SessionArgs, WatchArgs,
+};
 pub(crate) use scripts::{kinds, watch_script};
 use summary::{print, summarise};
 
@@ -153,6 +155,7 @@ fn go(common: &PipelineArgs, mut plan: Plan, script: &[ActionKind]) -> Result<()
         stop_on_idle: plan.stop_on_idle,
         record: common.record.clone(),
         run_dir: run_dir(&prefix)?,
+        adapt: common.adapt.on(),
     };
     let start = wall();
     let progress = keys.is_none();
@@ -298,6 +301,7 @@ pub(crate) fn replay(args: &ReplayArgs) -> Result<()> {
         stop_on_idle: meta.stop_on_idle,
         record: None,
         run_dir: run_dir(&prefix)?,
+        adapt: meta.adapt,
     };
     let start = wall();
     let report = execute(

@@ -59,6 +59,21 @@ pub const MIN_BODY_SPREAD_M: f64 = 0.01;
 /// The two hands, in [`Body::hands`] order.
 pub const HANDS: [&str; 2] = ["left", "right"];
 
+/// How readily the adaptation moves each DOF: the arms freely, the waist at [`WAIST_MOBILITY`].
+/// The waist is shared by both hands and tilts the whole upper body: left free, the IK shifts
+/// a two-handed grip 4 cm sideways with 0.28 rad of waist, which turns both palms away from
+/// the box (measured: the lift then squeezes off-centre); without it at all, the hand that
+/// must cross toward the midline misses by 17 mm. Dear but available, it does what the arms
+/// cannot.
+fn mobility() -> [f64; NUM_DOF] {
+    let mut m = [1.0; NUM_DOF];
+    m[vocabulary::Dof::WaistPitch.index()] = WAIST_MOBILITY;
+    m
+}
+
+/// The waist's mobility in the adaptation's IK (see [`kinematics::IkConfig::mobility`]).
+pub(crate) const WAIST_MOBILITY: f64 = 0.3;
+
 /// The robot the offsets are learned on and the plans adapted for: its hands as chains from
 /// the base frame O_r, the point of each hand that targets refer to, its joint limits, where
 /// the learner's box state is zero in O_r, and the box's half extents.
@@ -108,7 +123,10 @@ impl Body {
             limits,
             box_origin,
             box_half,
-            ik: IkConfig::default(),
+            ik: IkConfig {
+                mobility: mobility(),
+                ..IkConfig::default()
+            },
         })
     }
 

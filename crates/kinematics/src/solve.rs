@@ -36,6 +36,12 @@ pub struct IkConfig {
     pub posture_gain: f64,
     /// The DOF the solver may move (the others keep their start value).
     pub free: DofMask,
+    /// How readily each free DOF moves, in (0, 1]: the step is the least-norm one in the
+    /// metric Σ (Δq_i / m_i)², so a DOF of mobility 0.3 is about 11× dearer to move than
+    /// one of mobility 1 (e.g. a waist shared by both hands, kept for what the arms cannot
+    /// reach), and the posture pull settles the pose where Σ ((q − reference)_i / m_i)² is
+    /// least among the poses that reach the targets.
+    pub mobility: [f64; NUM_DOF],
     /// Largest change of one DOF in one iteration, rad.
     pub max_step: f64,
     /// Stop once every target is within this distance, metres, and the pose has settled.
@@ -50,6 +56,7 @@ impl Default for IkConfig {
             damping: 0.005,
             posture_gain: 0.5,
             free: DofMask::ALL,
+            mobility: [1.0; NUM_DOF],
             max_step: 0.3,
             tolerance_m: 1e-4,
             max_iterations: 100,
@@ -92,7 +99,7 @@ pub fn solve(
     check(targets, start, reference, config)?;
     let free: SVector<f64, NUM_DOF> = SVector::from_fn(|i, _| {
         if config.free.contains(vocabulary::Dof::ALL[i]) {
-            1.0
+            config.mobility[i]
         } else {
             0.0
         }
@@ -157,8 +164,10 @@ pub fn solve(
     })
 }
 
-/// One damped-least-squares step for the DOF in `active` (1 = may move), with the posture
-/// pull in the targets' null space, and the largest target error before it.
+/// One damped-least-squares step for the DOF in `active` (their mobility; 0 = may not
+/// move), with the posture pull in the targets' null space, and the largest target error
+/// before it. With M = diag(active) and the scaled Jacobian J M, the step is M y for the
+/// damped least-norm y of the scaled problem (for a 0/1 mobility, the plain DLS step).
 fn dls_step(
     targets: &[(&Chain, Target)],
     q: &Joints,
@@ -193,12 +202,17 @@ fn dls_step(
     };
     let task = jac.transpose() * chol.solve(&e);
     let mut pull = SVector::<f64, NUM_DOF>::zeros();
+    // The pull in the scaled coordinates y = M⁻¹ Δq: the gradient step of
+    // Σ ((q − reference)_i / m_i)², so that the pose settles where that weighted distance
+    // is least among those that reach the targets.
     for i in 0..NUM_DOF {
-        pull[i] = config.posture_gain * (reference[i] - q[i]) * active[i];
+        if active[i] > 0.0 {
+            pull[i] = config.posture_gain * (reference[i] - q[i]) / active[i];
+        }
     }
     // Null-space projection of the pull: (I − Jᵀ (J Jᵀ + λ²I)⁻¹ J) pull.
     let null = pull - jac.transpose() * chol.solve(&(jac * pull));
-    (task + null, error_m)
+    ((task + null).component_mul(active), error_m)
 }
 
 fn check(
@@ -239,6 +253,13 @@ fn check(
         (0.0..=1.0).contains(&c.posture_gain),
         "posture_gain",
         "must be in [0, 1]",
+    )?;
+    config(
+        c.mobility
+            .iter()
+            .all(|m| m.is_finite() && *m > 0.0 && *m <= 1.0),
+        "mobility",
+        "every DOF's must be in (0, 1]",
     )?;
     config(
         c.max_step.is_finite() && c.max_step > 0.0,

@@ -33,19 +33,21 @@
 //! overflows. Together with the deterministic simulator, the same inputs give the same model
 //! bytes whatever the thread timing — which is what makes replay byte-identical.
 
+pub mod adaptation;
 mod merge;
 mod nodes;
 mod run;
 mod shared;
 mod supervisor;
 
+pub use adaptation::{AdaptationTotals, AttemptAdaptation, Played};
 pub use nodes::{
     ForwardModelSource, IterationRow, KEY_HELP, Key, KeyLog, LearnerReport, NodeName, Ready,
     ScoreRow, SegmentRow, StopReason, mimic_ticks, registry,
 };
 pub use run::{
     FAST_EPOCH_NS, FLOW_WINDOW, META_RUN, Pace, RunConfig, RunMeta, SOURCE_LEARNER, SOURCE_ROBOT,
-    SOURCE_TEACHER, SourceSpec, Step, calibration,
+    SOURCE_TEACHER, SourceSpec, Step, body, calibration,
 };
 pub use shared::{Progress, Shared, StatusLine};
 pub use supervisor::{

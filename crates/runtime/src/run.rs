@@ -4,10 +4,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use pipeline::{NodeContext, ObjectPose};
 use serde::{Deserialize, Serialize};
-use sim::nalgebra::{Isometry3, Vector3};
+use sim::nalgebra::{Isometry3, Point3, Vector3};
 use vocabulary::{Calibration, Origin};
 
 /// Source id of the teacher (simulated teacher, BVH file, replay, or an external bridge).
@@ -129,6 +129,10 @@ pub struct RunConfig {
     pub record: Option<PathBuf>,
     /// Directory for the learner's report.
     pub run_dir: PathBuf,
+    /// Adapt each chosen action to where the box is (issue 14; `--adapt on|off`). Off
+    /// replays the HMM means blindly, as the paper does.
+    #[serde(default)]
+    pub adapt: bool,
 }
 
 impl RunConfig {
@@ -160,6 +164,48 @@ pub fn calibration(scene: &sim::Scene) -> Result<Calibration> {
         &robot,
         &box_start(&scene.robot, &scene.box_spec),
     ))
+}
+
+/// The robot's body as the learner's hand offsets and adaptation see it
+/// ([`imitation::Body`]): both hands as chains from the base frame O_r to the forearm (the
+/// simulated body the hand is welded to, whose measured pose the world state carries), the
+/// hand point at the centre of the hand's collision box, the URDF's limits, where the box's
+/// learner state is zero in O_r, and the scene's box.
+///
+/// # Errors
+/// A model whose forearms are not below the torso, or a hand without its fixed joint or
+/// collision box.
+pub fn body(scene: &sim::Scene, model: &sim::RobotModel) -> Result<imitation::Body> {
+    use sim::LinkId;
+    let hand =
+        |forearm: LinkId, hand: LinkId| -> Result<(imitation::kinematics::Chain, Point3<f64>)> {
+            let chain = model.chain_to(forearm)?;
+            let weld = model
+                .joints()
+                .iter()
+                .find(|j| j.parent == forearm && j.child == hand)
+                .with_context(|| format!("no joint welds {} to its forearm", hand.urdf_name()))?;
+            let centre = model
+                .link(hand)
+                .boxes
+                .first()
+                .map_or_else(Point3::origin, |b| {
+                    Point3::from(b.origin.translation.vector)
+                });
+            Ok((chain, weld.origin * centre))
+        };
+    let (left, lp) = hand(LinkId::LForearm, LinkId::LHand)?;
+    let (right, rp) = hand(LinkId::RForearm, LinkId::RHand)?;
+    let base = scene.robot.base.isometry();
+    let start = base.inverse() * box_start(&scene.robot, &scene.box_spec);
+    let half = Vector3::from(scene.box_spec.size) * 0.5;
+    Ok(imitation::Body::new(
+        [left, right],
+        [lp, rp],
+        *model.limits(),
+        start.translation.vector,
+        half,
+    )?)
 }
 
 /// Where a station's box starts, in O_v (on the table top, as `sim` places it).
@@ -207,6 +253,9 @@ pub struct RunMeta {
     pub scene: PathBuf,
     /// Whether the live run started from an existing database.
     pub started_from_db: bool,
+    /// Whether chosen actions were adapted to the box (absent in older logs: off).
+    #[serde(default)]
+    pub adapt: bool,
 }
 
 /// The MCAP metadata key of [`RunMeta`] inside the recorder's `hoapimit.run` record.
@@ -222,5 +271,58 @@ pub(crate) fn wait_until(ctx: &NodeContext, mut f: impl FnMut() -> Result<bool>)
             return Ok(false);
         }
         std::thread::sleep(std::time::Duration::from_micros(50));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lab() -> (sim::Scene, sim::RobotModel) {
+        let scene = sim::Scene::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/scenes/lab.json"
+        ))
+        .unwrap();
+        let model = sim::RobotModel::from_urdf_file(scene.urdf_path()).unwrap();
+        (scene, model)
+    }
+
+    /// The learner's body measures what the simulator does: its hand points, by the chains,
+    /// are where the simulated forearms carry the hands' collision boxes, and its box state
+    /// zero is where the box starts.
+    #[test]
+    fn the_body_is_the_simulated_robot() {
+        let (scene, model) = lab();
+        let body = body(&scene, &model).unwrap();
+        let mut world = sim::World::new(&scene, &model).unwrap();
+        let base_inv = scene.robot.base.isometry().inverse();
+        for q in [
+            scene.robot.rest_pose,
+            [0.1, 0.45, 0.04, 1.51, -0.48, 0.45, -0.04, -1.51, -0.48],
+        ] {
+            world.set_joint_angles(&q).unwrap();
+            let hands = body.hands(&q);
+            let poses = world.body_poses();
+            for (h, (forearm, hand)) in [
+                (sim::LinkId::LForearm, sim::LinkId::LHand),
+                (sim::LinkId::RForearm, sim::LinkId::RHand),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let pose = poses.iter().find(|(l, _)| *l == forearm).unwrap().1;
+                let measured = base_inv * pose * body.points()[h];
+                assert!((measured - hands[h]).norm() < 1e-6, "{forearm:?} at {q:?}");
+                let fk = model.forward_kinematics(&q)[hand.index()];
+                let centre = fk * Point3::from(model.link(hand).boxes[0].origin.translation.vector);
+                assert!((centre - hands[h]).norm() < 1e-9, "{hand:?}");
+            }
+        }
+        let start = body.box_pose(&[0.0; 9]);
+        let placed = base_inv * world.box_pose();
+        assert!(
+            (placed.translation.vector - Vector3::new(start.x, start.y, start.z)).norm() < 1e-6
+        );
     }
 }

@@ -194,6 +194,12 @@ impl ActionPlayer {
         })
     }
 
+    /// The frame at which waypoint `k` is reached (the last waypoint for `k` past the end).
+    #[must_use]
+    pub fn waypoint_frame(&self, k: usize) -> usize {
+        self.ends[k.min(self.ends.len() - 1)] - 1
+    }
+
     /// Frames of motion (excluding the settle time).
     #[must_use]
     pub fn motion_frames(&self) -> usize {

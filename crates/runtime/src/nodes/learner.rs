@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use imitation::bayes_selector::{self, ForwardSource};
+use imitation::kinematics::nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
 use pipeline::{
     COMMAND_GUARD_BLOCKED, CommandMode, ForwardModel, MAX_ACTIONS, NONE_ID, RECOGNITION_NOVEL,
@@ -22,9 +23,10 @@ use pipeline::{
     RobotCommand, Stamper, Subscriber, Wire, WorldState,
 };
 use serde::{Deserialize, Serialize};
-use sim::{ActionPlayer, CollisionGuard, PlaybackConfig};
+use sim::{ActionPlayer, CollisionGuard};
 
 use super::Env;
+use crate::adaptation::{self, AdaptationTotals, Adapting, AttemptAdaptation};
 use crate::merge::{Join, Merge};
 use crate::run::{COMMAND_RESET_WORLD, RunConfig, SOURCE_LEARNER, SOURCE_ROBOT};
 use crate::shared::Progress;
@@ -89,6 +91,9 @@ pub struct IterationRow {
     /// Whether the end state lies in that target (equal to `success` for the goal).
     #[serde(default)]
     pub reached_target: bool,
+    /// How the plan was adapted to the box, when adaptation is on (absent when off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<AttemptAdaptation>,
 }
 
 /// One action's terms in a decision (Eq. 3).
@@ -140,6 +145,9 @@ pub struct LearnerReport {
     pub mode: Mode,
     /// Where the model database was saved.
     pub db: Option<std::path::PathBuf>,
+    /// Adaptation counts, when adaptation is on (absent when off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<AdaptationTotals>,
 }
 
 /// What waits in the merge queue.
@@ -200,6 +208,11 @@ struct Node<'a> {
     attempts: u32,
     stopped: Option<StopReason>,
     report: LearnerReport,
+    /// O_v → O_r, for the measured hands.
+    base_inverse: Isometry3<f64>,
+    /// The adaptation of the attempt in flight (adaptation on), with the tick of its
+    /// playback's frame 0.
+    adapting: Option<(u64, Adapting)>,
 }
 
 fn wire_forward(f: Option<ForwardSource>) -> ForwardModel {
@@ -486,7 +499,11 @@ impl Node<'_> {
                         .collect();
                     self.decision = d.score(d.action).map(|s| (d.action, *s, all));
                 }
-                Output::PlayRequest { action, plan } => self.play(t, action.0, &plan)?,
+                Output::PlayRequest {
+                    action,
+                    plan,
+                    adapted,
+                } => self.play(t, action.0, &plan, adapted.as_deref())?,
                 Output::AttemptResult(r) => {
                     let blocked = self.last_blocked;
                     let (score, scores) = self
@@ -515,6 +532,7 @@ impl Node<'_> {
                             .last()
                             .map(|a| a.attempt.target),
                         reached_target: r.reached_target,
+                        adaptation: self.adapting.take().map(|(_, a)| a.finish()),
                     });
                     // A reached subgoal short of the goal continues the plan from where the
                     // box now is (the learner has re-armed, §III-A); anything else ends the
@@ -599,21 +617,37 @@ impl Node<'_> {
         Ok(())
     }
 
-    fn play(&mut self, t: u64, action: u32, plan: &imitation::hmm::ReplayPlan) -> Result<()> {
-        let mut waypoints = Vec::with_capacity(plan.waypoints.len());
-        for w in &plan.waypoints {
-            let q: [f64; 9] = w.as_slice().try_into().with_context(|| {
-                format!("action {action}: a waypoint has {} values, not 9", w.len())
-            })?;
-            waypoints.push(q);
-        }
-        match ActionPlayer::new(
+    /// Chooses the adapted plan or the demonstrated one ([`adaptation::choose`]) and starts
+    /// playing it.
+    fn play(
+        &mut self,
+        t: u64,
+        action: u32,
+        plan: &imitation::hmm::ReplayPlan,
+        adapted: Option<&imitation::Adapted>,
+    ) -> Result<()> {
+        let offsets = self
+            .learner
+            .model()
+            .action_offsets(vocabulary::ActionId(action));
+        let choice = adaptation::choose(
+            self.run.adapt,
+            plan,
+            adapted,
+            offsets,
             &self.last_target,
-            &waypoints,
-            &plan.durations_s,
             self.frame_dt,
-            &PlaybackConfig::default(),
-        ) {
+            &self.guard,
+        )
+        .with_context(|| format!("action {action}"))?;
+        if let Some(a) = &choice.adapting {
+            self.report
+                .adaptation
+                .get_or_insert_with(Default::default)
+                .count(a.report().played);
+        }
+        self.adapting = choice.adapting.map(|a| (self.next_command, a));
+        match choice.player {
             Ok(p) => self.player = Some((p, action)),
             Err(e) => {
                 // Not played: the robot did not move, which the next observation measures.
@@ -720,6 +754,26 @@ impl Node<'_> {
             );
         }
         ports.world.drain(|w| {
+            if let Some((first_tick, a)) = &mut self.adapting
+                && let Some(body) = self.learner.model().body()
+                && let Some(frame) = w.header.sequence.checked_sub(*first_tick)
+            {
+                let poses = w.links().iter().filter_map(|l| {
+                    let link = sim::LinkId::ALL.get(l.link_id as usize)?;
+                    let (t, q) = (l.translation, l.rotation);
+                    Some((
+                        *link,
+                        Isometry3::from_parts(
+                            Translation3::new(t[0], t[1], t[2]),
+                            UnitQuaternion::from_quaternion(Quaternion::new(
+                                q[3], q[0], q[1], q[2],
+                            )),
+                        ),
+                    ))
+                });
+                let hands = adaptation::hands_from_poses(body, &self.base_inverse, poses);
+                a.measure(usize::try_from(frame).unwrap_or(usize::MAX), &hands);
+            }
             let t = w.header.capture_time_ns;
             let item = w
                 .objects()
@@ -798,10 +852,14 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         updates: ctx.publisher()?,
     };
     let (scene, model) = run.load_scene()?;
-    let learner = match &run.db_in {
+    let mut learner = match &run.db_in {
         Some(p) if p.exists() => Learner::new(imitation::Model::load(p)?)?,
         _ => Learner::with_config(learner_config(run.seed)?)?,
     };
+    // The hand offsets are learned whether or not this run adapts, so that a database is the
+    // same either way.
+    learner.set_body(Some(crate::run::body(&scene, &model)?));
+    learner.set_adapt(run.adapt);
     let mut node = Node {
         run,
         progress: env.shared.progress(),
@@ -846,7 +904,10 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
             stopped_by: StopReason::StopRequested,
             mode: Mode::Idle,
             db: run.db_out.clone(),
+            adaptation: None,
         },
+        base_inverse: scene.robot.base.isometry().inverse(),
+        adapting: None,
     };
     env.mark_ready(ctx.name())?;
     let inputs: [&dyn pipeline::Input; 4] =

@@ -21,6 +21,7 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         stop_on_idle: run.stop_on_idle,
         scene: run.scene.clone(),
         started_from_db: run.db_in.as_ref().is_some_and(|p| p.exists()),
+        adapt: run.adapt,
     };
     let mut config = pipeline::record::RecorderConfig {
         link_names: sim::LinkId::ALL
