@@ -247,17 +247,6 @@ impl Bench<'_> {
             .robot_state(&world.box_observation(&origin));
         let moved = [0, 1, 2].map(|i| s_end[i] - s_start[i]);
         let report = adapting.map(adaptation::Adapting::finish);
-        if std::env::var_os("HOAPIMIT_DEBUG_OFFSETS").is_some() {
-            eprintln!(
-                "{} adapt={adapt} offset {:?} moved {:?} report {:?} first collision {:?} blocked {}",
-                kind.name(),
-                offset,
-                moved,
-                report,
-                player.first_collision(),
-                player.blocked_frames()
-            );
-        }
         Ok(Attempt {
             success: succeeded(kind, change, &moved),
             played: report.as_ref().map(|r| r.played),

@@ -531,6 +531,7 @@ mod learning {
                     Target {
                         point: body.points()[h],
                         goal: hand_at(t, h),
+                        orientation: None,
                     },
                 )
             });

@@ -141,6 +141,56 @@ impl Chain {
         }
         (p, jac)
     }
+
+    /// The end frame's rotation in the base frame and its angular Jacobian (3 × 9): a small
+    /// change `dq` turns the end frame by the rotation vector `J dq` (base frame); for a
+    /// revolute joint with axis `a` (base frame) the column is `sign · a`. No allocation.
+    #[must_use]
+    pub fn rotation_jacobian(&self, q: &Joints) -> (UnitQuaternion<f64>, SMatrix<f64, 3, NUM_DOF>) {
+        let mut pose = Isometry3::identity();
+        let mut jac = SMatrix::<f64, 3, NUM_DOF>::zeros();
+        for e in &self.elements {
+            match e {
+                Element::Fixed(t) => pose *= t,
+                Element::Revolute { dof, axis, sign } => {
+                    let a = pose.rotation * axis.into_inner() * *sign;
+                    for r in 0..3 {
+                        jac[(r, dof.index())] += a[r];
+                    }
+                    pose *= UnitQuaternion::from_axis_angle(axis, sign * q[dof.index()]);
+                }
+            }
+        }
+        (pose.rotation, jac)
+    }
+}
+
+#[cfg(test)]
+mod rotation_tests {
+    use super::*;
+
+    /// The angular Jacobian against central differences of the end frame's rotation.
+    #[test]
+    fn the_angular_jacobian_is_exact() {
+        let chain = tests::chain();
+        for k in 0..10 {
+            let q: Joints = std::array::from_fn(|i| ((k * 9 + i) as f64 * 0.41).sin());
+            let (r, jac) = chain.rotation_jacobian(&q);
+            assert!((r.angle_to(&chain.frame(&q).rotation)) < 1e-12);
+            let h = 1e-6;
+            for c in 0..NUM_DOF {
+                let (mut qp, mut qm) = (q, q);
+                qp[c] += h;
+                qm[c] -= h;
+                let rp = chain.frame(&qp).rotation;
+                let rm = chain.frame(&qm).rotation;
+                let w = (rp * rm.inverse()).scaled_axis() / (2.0 * h);
+                for row in 0..3 {
+                    assert!((w[row] - jac[(row, c)]).abs() < 1e-6, "dof {c} row {row}");
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -150,7 +200,7 @@ mod tests {
     use proptest::prelude::*;
 
     /// A spatial 3-DOF chain with a reversed joint, offsets and tilted axes.
-    fn chain() -> Chain {
+    pub(super) fn chain() -> Chain {
         Chain::new(vec![
             Element::Revolute {
                 dof: Dof::WaistPitch,

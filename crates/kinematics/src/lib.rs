@@ -30,7 +30,7 @@
 //!     Element::Fixed(Isometry3::translation(0.1, 0.0, 0.0)),
 //! ])?;
 //! let limits = JointLimits::new([-3.0; NUM_DOF], [3.0; NUM_DOF])?;
-//! let target = Target { point: Point3::origin(), goal: Point3::new(0.1, 0.1, 0.0) };
+//! let target = Target::at(Point3::origin(), Point3::new(0.1, 0.1, 0.0));
 //! let q0 = [0.0; NUM_DOF];
 //! let s = solve(&[(&chain, target)], &limits, &q0, &q0, &IkConfig::default())?;
 //! assert!(s.converged && s.error_m < 1e-4, "{s:?}");

@@ -1,6 +1,6 @@
 //! Damped-least-squares inverse kinematics for one or two hand points.
 
-use nalgebra::{Point3, SMatrix, SVector};
+use nalgebra::{Point3, SMatrix, SVector, UnitQuaternion};
 use vocabulary::{DofMask, JointLimits, Joints, NUM_DOF, ensure_finite};
 
 use crate::chain::Chain;
@@ -22,6 +22,22 @@ pub struct Target {
     pub point: Point3<f64>,
     /// Where it should be, base frame.
     pub goal: Point3<f64>,
+    /// How the end frame should be turned, base frame, if it matters: a secondary goal,
+    /// pursued in the null space of the positions (it never costs position accuracy), with
+    /// [`IkConfig::orientation_gain`]. A 4-DOF arm can rarely hold both.
+    pub orientation: Option<UnitQuaternion<f64>>,
+}
+
+impl Target {
+    /// A position goal alone.
+    #[must_use]
+    pub fn at(point: Point3<f64>, goal: Point3<f64>) -> Self {
+        Self {
+            point,
+            goal,
+            orientation: None,
+        }
+    }
 }
 
 /// Settings of [`solve`].
@@ -34,6 +50,10 @@ pub struct IkConfig {
     /// Gain of the pull toward the reference posture, in the null space of the targets
     /// (0: none; 1: the whole remaining difference each iteration).
     pub posture_gain: f64,
+    /// Gain of the pull toward the targets' orientations (rad of joint motion per rad of
+    /// orientation error, along the angular Jacobian's transpose), in the same null space;
+    /// against the posture pull, it decides how much posture the orientation is worth.
+    pub orientation_gain: f64,
     /// The DOF the solver may move (the others keep their start value).
     pub free: DofMask,
     /// How readily each free DOF moves, in (0, 1]: the step is the least-norm one in the
@@ -55,6 +75,7 @@ impl Default for IkConfig {
         Self {
             damping: 0.005,
             posture_gain: 0.5,
+            orientation_gain: 1.0,
             free: DofMask::ALL,
             mobility: [1.0; NUM_DOF],
             max_step: 0.3,
@@ -210,6 +231,18 @@ fn dls_step(
             pull[i] = config.posture_gain * (reference[i] - q[i]) / active[i];
         }
     }
+    // The orientations' pull: the gradient of Σ |rotation error|² / 2 in the scaled
+    // coordinates, (J_ω M)ᵀ ω.
+    for (chain, t) in targets {
+        if let Some(goal) = t.orientation {
+            let (now, jw) = chain.rotation_jacobian(q);
+            let w = (goal * now.inverse()).scaled_axis();
+            for i in 0..NUM_DOF {
+                let col = jw[(0, i)] * w[0] + jw[(1, i)] * w[1] + jw[(2, i)] * w[2];
+                pull[i] += config.orientation_gain * col * active[i];
+            }
+        }
+    }
     // Null-space projection of the pull: (I − Jᵀ (J Jᵀ + λ²I)⁻¹ J) pull.
     let null = pull - jac.transpose() * chol.solve(&(jac * pull));
     ((task + null).component_mul(active), error_m)
@@ -231,9 +264,11 @@ fn check(
         what: "the reference posture",
     })?;
     let finite = |p: &Point3<f64>| p.iter().all(|v| v.is_finite());
+    let finite_turn =
+        |r: &Option<UnitQuaternion<f64>>| r.is_none_or(|r| r.coords.iter().all(|v| v.is_finite()));
     if !targets
         .iter()
-        .all(|(_, t)| finite(&t.point) && finite(&t.goal))
+        .all(|(_, t)| finite(&t.point) && finite(&t.goal) && finite_turn(&t.orientation))
     {
         return Err(Error::NonFinite { what: "a target" });
     }
@@ -253,6 +288,11 @@ fn check(
         (0.0..=1.0).contains(&c.posture_gain),
         "posture_gain",
         "must be in [0, 1]",
+    )?;
+    config(
+        (0.0..=10.0).contains(&c.orientation_gain),
+        "orientation_gain",
+        "must be in [0, 10]",
     )?;
     config(
         c.mobility
@@ -339,6 +379,7 @@ mod tests {
                 Target {
                     point: hand,
                     goal: l.point(&q_true, &hand),
+                    orientation: None,
                 },
             ),
             (
@@ -346,6 +387,7 @@ mod tests {
                 Target {
                     point: hand,
                     goal: r.point(&q_true, &hand),
+                    orientation: None,
                 },
             ),
         ];
@@ -367,6 +409,7 @@ mod tests {
             Target {
                 point: hand,
                 goal: l.point(&q, &hand),
+                orientation: None,
             },
         )];
         let s = solve(&t, &limits(), &q, &q, &IkConfig::default()).unwrap();
@@ -386,6 +429,7 @@ mod tests {
             Target {
                 point: hand,
                 goal: Point3::new(1.0, 0.1, 0.0),
+                orientation: None,
             },
         )];
         let rest = [0.0; NUM_DOF];
@@ -436,6 +480,7 @@ mod tests {
             Target {
                 point: Point3::origin(),
                 goal,
+                orientation: None,
             },
         )];
         let s = solve(&t, &limits, &rest, &rest, &IkConfig::default()).unwrap();
@@ -447,6 +492,81 @@ mod tests {
         at_limit[1] = 0.1;
         let s = solve(&t, &limits, &at_limit, &rest, &IkConfig::default()).unwrap();
         assert!(s.converged, "{s:?}");
+    }
+
+    /// A planar three-link arm has exactly the DOF for a point and a heading: with an
+    /// orientation goal (and no posture pull to trade it against) it reaches both, the point
+    /// to the tolerance; without, the point alone, at another heading. A dear DOF (mobility 0.2) moves less than a cheap one for
+    /// the same reach.
+    #[test]
+    fn orientations_and_mobilities_are_secondary_to_the_point() {
+        let z = Vector3::z_axis();
+        let link = |dof| {
+            [
+                Element::Revolute {
+                    dof,
+                    axis: z,
+                    sign: 1.0,
+                },
+                Element::Fixed(Isometry3::translation(0.1, 0.0, 0.0)),
+            ]
+        };
+        let chain = Chain::new(
+            [Dof::WaistPitch, Dof::LeftShoulderPitch, Dof::LeftElbow]
+                .into_iter()
+                .flat_map(link)
+                .collect(),
+        )
+        .unwrap();
+        let heading = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.9);
+        let goal = Point3::new(0.15, 0.1, 0.0);
+        let q0 = [0.0; NUM_DOF];
+        let lim = JointLimits::new([-3.0; NUM_DOF], [3.0; NUM_DOF]).unwrap();
+        let turned = Target {
+            orientation: Some(heading),
+            ..Target::at(Point3::origin(), goal)
+        };
+        let c = IkConfig {
+            max_iterations: 400,
+            ..IkConfig::default()
+        };
+        // Against no posture pull, the heading is met; against one, it is traded off.
+        let free = IkConfig {
+            posture_gain: 0.0,
+            ..c
+        };
+        let s = solve(&[(&chain, turned)], &lim, &q0, &q0, &free).unwrap();
+        assert!(s.error_m < 1e-4, "{s:?}");
+        let angle = chain.frame(&s.q).rotation.angle_to(&heading);
+        assert!(angle < 1e-3, "heading off by {angle} rad");
+        let plain = solve(
+            &[(&chain, Target::at(Point3::origin(), goal))],
+            &lim,
+            &q0,
+            &q0,
+            &c,
+        )
+        .unwrap();
+        assert!(plain.error_m < 1e-4);
+        assert!(chain.frame(&plain.q).rotation.angle_to(&heading) > 0.05);
+
+        let mut dear = c;
+        dear.mobility[Dof::WaistPitch.index()] = 0.2;
+        let d = solve(
+            &[(&chain, Target::at(Point3::origin(), goal))],
+            &lim,
+            &q0,
+            &q0,
+            &dear,
+        )
+        .unwrap();
+        assert!(d.error_m < 1e-4);
+        assert!(
+            d.q[0].abs() < plain.q[0].abs(),
+            "{:?} vs {:?}",
+            d.q,
+            plain.q
+        );
     }
 
     #[test]
@@ -463,7 +583,7 @@ mod tests {
             ..IkConfig::default()
         };
         let s = solve(
-            &[(&l, Target { point: hand, goal })],
+            &[(&l, Target::at(hand, goal))],
             &limits(),
             &start,
             &start,
@@ -481,12 +601,14 @@ mod tests {
         let t = Target {
             point: Point3::origin(),
             goal: Point3::new(f64::NAN, 0.0, 0.0),
+            orientation: None,
         };
         let e = solve(&[(&l, t)], &limits(), &rest, &rest, &IkConfig::default()).unwrap_err();
         assert_eq!(e, Error::NonFinite { what: "a target" });
         let ok = Target {
             point: Point3::origin(),
             goal: Point3::origin(),
+            orientation: None,
         };
         let three = [(&l, ok), (&l, ok), (&l, ok)];
         assert_eq!(

@@ -134,6 +134,7 @@ fn benches_fn(c: &mut Criterion) {
             kinematics::Target {
                 point: hand,
                 goal: left.point(&free, &hand) + offset,
+                orientation: None,
             },
         ),
         (
@@ -141,6 +142,7 @@ fn benches_fn(c: &mut Criterion) {
             kinematics::Target {
                 point: hand,
                 goal: right.point(&free, &hand) + offset,
+                orientation: None,
             },
         ),
     ];

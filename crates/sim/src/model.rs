@@ -907,6 +907,7 @@ mod tests {
                     kinematics::Target {
                         point: hand,
                         goal: l.point(&hug, &hand) + offset,
+                        orientation: None,
                     },
                 ),
                 (
@@ -914,6 +915,7 @@ mod tests {
                     kinematics::Target {
                         point: hand,
                         goal: r.point(&hug, &hand) + offset,
+                        orientation: None,
                     },
                 ),
             ];

@@ -146,6 +146,9 @@ pub(crate) struct Attempt {
     /// Box position at the start and the end, cm [X, Y, Z] (O_r).
     pub(crate) start_cm: [f64; 3],
     pub(crate) end_cm: [f64; 3],
+    /// How the plan was adapted to the box (absent with `--adapt off`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) adaptation: Option<runtime::AttemptAdaptation>,
 }
 
 /// One action the database found.
@@ -294,6 +297,7 @@ fn attempt_row(
         log_forward: r.log_forward,
         start_cm: cm(&r.s_start),
         end_cm: cm(&r.s_end),
+        adaptation: r.adaptation.clone(),
     }
 }
 
