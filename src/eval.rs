@@ -1,4 +1,5 @@
-//! Scoring found clusters against ground-truth labels.
+//! Scoring found clusters against ground-truth labels, and the confidence interval of a
+//! success rate.
 
 use std::collections::BTreeMap;
 
@@ -121,6 +122,21 @@ pub(crate) fn agreement<K: Ord>(found: &BTreeMap<K, u32>, truth: &BTreeMap<K, i6
     }
 }
 
+/// The 95 % Wilson score interval `[low, high]` of a share of `k` successes in `n` trials
+/// (Wilson 1927; unlike the normal approximation it stays inside [0, 1] and is honest for
+/// small `n` and shares near 0 or 1). `None` for no trials.
+pub(crate) fn wilson95(k: usize, n: usize) -> Option<[f64; 2]> {
+    if n == 0 {
+        return None;
+    }
+    let z = 1.959_963_984_540_054;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / (1.0 + z2 / n);
+    Some([(centre - half).max(0.0), (centre + half).min(1.0)])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,5 +161,22 @@ mod tests {
         assert_eq!(a.labelled_correctly, 4);
         assert_eq!(a.total, 6);
         assert!((a.purity - 5.0 / 6.0).abs() < 1e-12);
+    }
+
+    /// Against values computed independently (the formula in Python's floats): 12 of 64
+    /// gives 11.06–29.97 %, 10 of 10 gives 72.25–100 %.
+    #[test]
+    fn the_wilson_interval() {
+        let [lo, hi] = wilson95(12, 64).unwrap();
+        assert!(
+            (lo - 0.110_646).abs() < 1e-6 && (hi - 0.299_744).abs() < 1e-6,
+            "{lo} {hi}"
+        );
+        assert_eq!(wilson95(0, 0), None);
+        let [lo, hi] = wilson95(10, 10).unwrap();
+        assert!(
+            (hi - 1.0).abs() < 1e-12 && (lo - 0.722_467).abs() < 1e-6,
+            "{lo} {hi}"
+        );
     }
 }

@@ -231,6 +231,26 @@ pub(crate) fn shuffle<T>(items: &mut [T], seed: u64) {
     }
 }
 
+/// The script of one instructor showing `kinds` in order from the box's start: watch mode,
+/// each demonstration after a rest (the box put back), seeded per demonstration, then the
+/// idle key.
+pub(crate) fn one_instructor_script(kinds: Vec<ActionKind>, seed: u64) -> Vec<Step> {
+    let mut steps = vec![Step::SetMode(imitation::Mode::Watch)];
+    for (i, kind) in kinds.into_iter().enumerate() {
+        steps.push(Step::Rest(30));
+        steps.push(Step::Demo {
+            kind,
+            variant: 0,
+            instructor: 0,
+            seed: demo_seed(seed, i),
+            speed: 1.0,
+        });
+    }
+    steps.push(Step::Rest(30));
+    steps.push(Step::SetMode(imitation::Mode::Idle));
+    steps
+}
+
 /// Seed of demonstration `i` of experiment run `seed` (the teacher's human variation).
 pub(crate) fn demo_seed(seed: u64, i: usize) -> u64 {
     seed.wrapping_mul(1_000_003).wrapping_add(i as u64)

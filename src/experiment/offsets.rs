@@ -33,7 +33,7 @@ use sim::ActionKind;
 use vocabulary::ActionId;
 
 use super::plot::{self, HeatPanel, HeatmapFigure};
-use super::{Common, Spread, demo_seed, demonstrated, majority, run_pipeline, shuffle, spread};
+use super::{Common, Spread, demonstrated, majority, run_pipeline, shuffle, spread};
 
 /// The cell offsets on both axes, cm.
 pub(crate) const CELLS_CM: [f64; 5] = [-5.0, -2.5, 0.0, 2.5, 5.0];
@@ -59,20 +59,7 @@ pub(crate) fn script(seed: u64) -> Vec<Step> {
         .flat_map(|&k| std::iter::repeat_n(k, DEMOS_PER_KIND))
         .collect();
     shuffle(&mut kinds, seed ^ 0x4f46_4653);
-    let mut steps = vec![Step::SetMode(imitation::Mode::Watch)];
-    for (i, kind) in kinds.into_iter().enumerate() {
-        steps.push(Step::Rest(30));
-        steps.push(Step::Demo {
-            kind,
-            variant: 0,
-            instructor: 0,
-            seed: demo_seed(seed, i),
-            speed: 1.0,
-        });
-    }
-    steps.push(Step::Rest(30));
-    steps.push(Step::SetMode(imitation::Mode::Idle));
-    steps
+    super::one_instructor_script(kinds, seed)
 }
 
 /// One cell of one action, in the issue's JSON shape.
@@ -111,10 +98,19 @@ pub(crate) struct ActionTotals {
     pub(crate) blind_successes: u32,
     pub(crate) adapted_successes: u32,
     pub(crate) fallbacks: u32,
+    /// The fallbacks by reason: a target missed by more than 5 mm, a predicted collision.
+    pub(crate) fallbacks_unreachable: u32,
+    pub(crate) fallbacks_collision: u32,
+    /// Adapted attempts whose adapted plan equalled the demonstrated one (no offsets, or
+    /// nothing to move).
+    pub(crate) unchanged: u32,
     /// The lowest adapted success rate of any cell.
     pub(crate) worst_cell_adapted_rate: f64,
-    /// The contact errors of the adapted attempts, mm.
+    /// The contact errors of the adapted attempts that played the adapted plan, mm.
     pub(crate) contact_error_mm: Option<Spread>,
+    /// The blind attempts' hands measured against the same box-relative targets, mm: how far
+    /// blind replay puts them from where the box asked for them.
+    pub(crate) blind_contact_error_mm: Option<Spread>,
 }
 
 /// The result of one seed.
@@ -390,9 +386,14 @@ fn run(c: &Common, seed: u64) -> Result<OffsetsResult> {
             blind_successes: 0,
             adapted_successes: 0,
             fallbacks: 0,
+            fallbacks_unreachable: 0,
+            fallbacks_collision: 0,
+            unchanged: 0,
             worst_cell_adapted_rate: 1.0,
             contact_error_mm: None,
+            blind_contact_error_mm: None,
         };
+        let mut blind_errors = Vec::new();
         let mut all_errors = Vec::new();
         for (k, &(dx, dy)) in cells.iter().enumerate() {
             let mut cell = Cell {
@@ -416,7 +417,14 @@ fn run(c: &Common, seed: u64) -> Result<OffsetsResult> {
                 cell.blind_successes += u32::from(blind.success);
                 cell.adapted_successes += u32::from(adapted.success);
                 cell.fallbacks += u32::from(adapted.played.is_some_and(Played::is_fallback));
+                match adapted.played {
+                    Some(Played::FallbackUnreachable) => t.fallbacks_unreachable += 1,
+                    Some(Played::FallbackCollision) => t.fallbacks_collision += 1,
+                    Some(Played::Unchanged) => t.unchanged += 1,
+                    _ => {}
+                }
                 errors.extend(adapted.contact_error_mm);
+                blind_errors.extend(blind.contact_error_mm);
             }
             cell.contact_error_mm =
                 (!errors.is_empty()).then(|| errors.iter().sum::<f64>() / errors.len() as f64);
@@ -431,6 +439,7 @@ fn run(c: &Common, seed: u64) -> Result<OffsetsResult> {
             out_cells.push(cell);
         }
         t.contact_error_mm = spread(&all_errors);
+        t.blind_contact_error_mm = spread(&blind_errors);
         totals.push(t);
     }
     let wall_s = o.wall_s + start.elapsed().as_secs_f64();
@@ -514,18 +523,23 @@ fn show(r: &OffsetsResult) {
     for t in &r.totals {
         let pct = |k: u32| 100.0 * f64::from(k) / f64::from(t.attempts.max(1));
         println!(
-            "  {:<15} blind {:5.1} %  adapted {:5.1} %  (worst cell {:5.1} %)  fallbacks {}{}",
+            "  {:<15} blind {:5.1} %  adapted {:5.1} %  (worst cell {:5.1} %)  fallbacks {} \
+             ({} unreachable, {} colliding){}",
             t.action,
             pct(t.blind_successes),
             pct(t.adapted_successes),
             100.0 * t.worst_cell_adapted_rate,
             t.fallbacks,
-            t.contact_error_mm
-                .as_ref()
-                .map_or(String::new(), |s| format!(
-                    "  contact error median {:.1} mm",
-                    s.median
-                ))
+            t.fallbacks_unreachable,
+            t.fallbacks_collision,
+            match (&t.contact_error_mm, &t.blind_contact_error_mm) {
+                (Some(a), Some(b)) => format!(
+                    "  contact error median {:.1} mm (blind {:.1} mm)",
+                    a.median, b.median
+                ),
+                (Some(a), None) => format!("  contact error median {:.1} mm", a.median),
+                _ => String::new(),
+            }
         );
         println!("    adapted successes per cell (rows Δx, columns Δy, cm):");
         print!("    {:>6}", "");

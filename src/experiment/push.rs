@@ -10,7 +10,7 @@ use serde::Serialize;
 use sim::ActionKind;
 
 use super::plot::{self, ForwardMapFigure, XyMap};
-use super::{Common, Spread, demo_seed, demonstrated, run_pipeline, shuffle, spread};
+use super::{Common, Spread, demonstrated, run_pipeline, shuffle, spread};
 use crate::eval;
 use imitation::bayes_selector::sparse_histogram;
 use runtime::Step;
@@ -31,20 +31,7 @@ pub(crate) fn script(seed: u64) -> Vec<Step> {
         .flat_map(|&k| std::iter::repeat_n(k, PER_KIND))
         .collect();
     shuffle(&mut kinds, seed ^ 0x5055_5348);
-    let mut steps = vec![Step::SetMode(imitation::Mode::Watch)];
-    for (i, kind) in kinds.into_iter().enumerate() {
-        steps.push(Step::Rest(30));
-        steps.push(Step::Demo {
-            kind,
-            variant: 0,
-            instructor: 0,
-            seed: demo_seed(seed, i),
-            speed: 1.0,
-        });
-    }
-    steps.push(Step::Rest(30));
-    steps.push(Step::SetMode(imitation::Mode::Idle));
-    steps
+    super::one_instructor_script(kinds, seed)
 }
 
 /// One action the database found.

@@ -8,6 +8,11 @@
 //!   is atomic (temporary file, fsync, rename, fsync of the directory) in a versioned format
 //!   with a CRC-32; [`Model::load`] names the file in every error (missing, truncated,
 //!   corrupted, unknown version, malformed).
+//! - [`offsets`](ActionOffsets) and [`adapt`]: the paper's first extension — both hands'
+//!   positions per action and HMM state in the frame of the box (learned on the robot's
+//!   [`Body`] while watching, persisted with the Action database), which states follow the
+//!   box, and a replay plan adapted by IK to where the box is now ([`Model::adapt_plan`];
+//!   [`Learner::set_adapt`] puts it into every play request).
 //! - [`Segmenter`]: §II-A segmentation, manual (the teacher's keys) or automatic (every
 //!   DOF's windowed variance against a threshold, with hysteresis), frame by frame.
 //! - [`Learner::step`]: one input ([`Input`]: a teacher frame, a robot-side observation or

@@ -324,7 +324,7 @@ impl Model {
         self.body.as_ref()
     }
     /// Sets the robot body: from now on every watched demonstration with a box track updates
-    /// its action's hand offsets ([`crate::offsets`]), and [`Model::adapt_plan`] can adapt.
+    /// its action's hand offsets ([`crate::ActionOffsets`]), and [`Model::adapt_plan`] can adapt.
     /// Offsets already learned (e.g. loaded) are kept.
     pub fn set_body(&mut self, body: Option<Body>) {
         self.body = body;

@@ -12,9 +12,11 @@
 //!
 //! Why our own solver rather than a crate (`k`, `ik-geo`): the arm is 4 DOF plus a shared
 //! waist, the solve runs once per HMM state when an action is chosen, and what matters is an
-//! exact Jacobian, hard joint limits, a posture pull and determinism (the same inputs give
-//! the same bits); a 9×9 normal-equation solve on the stack does all of that in a few
-//! microseconds without allocating.
+//! exact Jacobian, hard joint limits, a per-DOF mobility, posture and orientation goals in
+//! the null space of the positions, and determinism (the same inputs give the same bits); a
+//! 6×6 normal-equation solve on the stack does all of that without allocating, about 3 µs an
+//! iteration (`crates/runtime/benches/adaptation.rs`; with the orientation pull a state
+//! often runs all 100 iterations without settling: a cost measured, not yet paid down).
 //!
 //! ```
 //! use kinematics::{Chain, Element, IkConfig, Target, solve};

@@ -15,6 +15,12 @@ pub(crate) struct MultistepSweep {
     pub(crate) episodes_succeeded: usize,
     pub(crate) two_step_successes: usize,
     pub(crate) one_step_successes: usize,
+    /// The 95 % Wilson score interval of the share of episodes that reached the goal.
+    pub(crate) episodes_succeeded_wilson95: Option<[f64; 2]>,
+    /// Over all seeds, with adaptation on: attempts that played the adapted plan, and
+    /// those that fell back to the demonstrated one (unreachable or colliding).
+    pub(crate) adapted_attempts: usize,
+    pub(crate) fallback_attempts: usize,
     /// Over all seeds: episodes whose first decision aimed at a subgoal.
     pub(crate) first_decisions_subgoal: usize,
     /// Over all seeds: subgoal attempts, and those that ended in the subgoal's cell.
@@ -45,6 +51,21 @@ impl std::fmt::Display for MultistepSweep {
             self.two_step_successes,
             self.one_step_successes
         )?;
+        if let Some([lo, hi]) = self.episodes_succeeded_wilson95 {
+            writeln!(
+                f,
+                "  95 % Wilson interval of that share: {:.1}–{:.1} %",
+                100.0 * lo,
+                100.0 * hi
+            )?;
+        }
+        if self.adapted_attempts + self.fallback_attempts > 0 {
+            writeln!(
+                f,
+                "  adapted plans played: {}, fallbacks to the demonstrated plan: {}",
+                self.adapted_attempts, self.fallback_attempts
+            )?;
+        }
         writeln!(
             f,
             "  first decision a subgoal: {}/{} episodes; subgoal attempts that ended in the \
@@ -77,6 +98,14 @@ impl std::fmt::Display for MultistepSweep {
     }
 }
 
+/// Attempts over all seeds whose adaptation played `which`.
+fn count(rs: &[MultistepResult], which: impl Fn(runtime::Played) -> bool) -> usize {
+    rs.iter()
+        .flat_map(|r| r.attempts.iter())
+        .filter(|a| a.adaptation.as_ref().is_some_and(|x| which(x.played)))
+        .count()
+}
+
 /// Summarises several seeds.
 pub(super) fn sweep(rs: &[MultistepResult]) -> MultistepSweep {
     let sum = |f: &dyn Fn(&MultistepResult) -> usize| rs.iter().map(f).sum::<usize>();
@@ -100,6 +129,12 @@ pub(super) fn sweep(rs: &[MultistepResult]) -> MultistepSweep {
         episodes_succeeded: sum(&|r| r.episodes_succeeded),
         two_step_successes: sum(&|r| r.two_step_successes),
         one_step_successes: sum(&|r| r.one_step_successes),
+        episodes_succeeded_wilson95: crate::eval::wilson95(
+            sum(&|r| r.episodes_succeeded),
+            sum(&|r| r.episodes),
+        ),
+        adapted_attempts: count(rs, |p| p == runtime::Played::Adapted),
+        fallback_attempts: count(rs, runtime::Played::is_fallback),
         first_decisions_subgoal: sum(&|r| r.first_decisions_subgoal),
         subgoal_attempts: sum(&|r| r.subgoal_attempts),
         subgoals_reached: sum(&|r| r.subgoals_reached),
