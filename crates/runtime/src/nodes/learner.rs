@@ -1,6 +1,8 @@
 //! The learner node: the paper's databases and mode logic (`imitation::Learner`) fed in a
-//! deterministic order, the playback of selected actions (HMM state means, interpolated at
-//! 120 Hz, every target checked by the collision guard, §II-B) and the robot's commands.
+//! deterministic order, the playback of selected actions (HMM state means — or, with
+//! `--adapt on`, the plan adapted to the box when it is reachable and collision-free,
+//! [`crate::adaptation`] — interpolated at 120 Hz, every target checked by the collision
+//! guard, §II-B) and the robot's commands.
 //!
 //! Ordering (see [`super`]): inputs are keyed by (capture time, rank, source, sequence) and
 //! applied once both the teacher's and the robot's watermarks have passed them; the command
