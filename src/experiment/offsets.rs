@@ -101,6 +101,9 @@ pub(crate) struct ActionTotals {
     /// The fallbacks by reason: a target missed by more than 5 mm, a predicted collision.
     pub(crate) fallbacks_unreachable: u32,
     pub(crate) fallbacks_collision: u32,
+    /// Of the unreachable fallbacks, those whose worst miss was at a contact state (a hand
+    /// of weight 1) rather than in the approach or the retreat.
+    pub(crate) unreachable_at_contact: u32,
     /// Adapted attempts whose adapted plan equalled the demonstrated one (no offsets, or
     /// nothing to move).
     pub(crate) unchanged: u32,
@@ -135,6 +138,8 @@ pub(crate) struct OffsetsResult {
 struct Attempt {
     success: bool,
     played: Option<Played>,
+    /// The larger hand weight of the adapted plan's worst-missed state.
+    worst_weight: Option<f64>,
     contact_error_mm: Option<f64>,
     frames: u64,
 }
@@ -246,6 +251,7 @@ impl Bench<'_> {
         Ok(Attempt {
             success: succeeded(kind, change, &moved),
             played: report.as_ref().map(|r| r.played),
+            worst_weight: report.as_ref().and_then(|r| r.ik_worst_state).map(|s| s.1),
             contact_error_mm: report
                 .and_then(|r| r.contact_error_mm)
                 .or_else(|| blind_meter.and_then(|m| m.worst_mm())),
@@ -388,6 +394,7 @@ fn run(c: &Common, seed: u64) -> Result<OffsetsResult> {
             fallbacks: 0,
             fallbacks_unreachable: 0,
             fallbacks_collision: 0,
+            unreachable_at_contact: 0,
             unchanged: 0,
             worst_cell_adapted_rate: 1.0,
             contact_error_mm: None,
@@ -418,7 +425,12 @@ fn run(c: &Common, seed: u64) -> Result<OffsetsResult> {
                 cell.adapted_successes += u32::from(adapted.success);
                 cell.fallbacks += u32::from(adapted.played.is_some_and(Played::is_fallback));
                 match adapted.played {
-                    Some(Played::FallbackUnreachable) => t.fallbacks_unreachable += 1,
+                    Some(Played::FallbackUnreachable) => {
+                        t.fallbacks_unreachable += 1;
+                        if adapted.worst_weight.is_some_and(|w| w >= 1.0) {
+                            t.unreachable_at_contact += 1;
+                        }
+                    }
                     Some(Played::FallbackCollision) => t.fallbacks_collision += 1,
                     Some(Played::Unchanged) => t.unchanged += 1,
                     _ => {}
@@ -524,13 +536,14 @@ fn show(r: &OffsetsResult) {
         let pct = |k: u32| 100.0 * f64::from(k) / f64::from(t.attempts.max(1));
         println!(
             "  {:<15} blind {:5.1} %  adapted {:5.1} %  (worst cell {:5.1} %)  fallbacks {} \
-             ({} unreachable, {} colliding){}",
+             ({} unreachable, {} of them at a contact state, {} colliding){}",
             t.action,
             pct(t.blind_successes),
             pct(t.adapted_successes),
             100.0 * t.worst_cell_adapted_rate,
             t.fallbacks,
             t.fallbacks_unreachable,
+            t.unreachable_at_contact,
             t.fallbacks_collision,
             match (&t.contact_error_mm, &t.blind_contact_error_mm) {
                 (Some(a), Some(b)) => format!(

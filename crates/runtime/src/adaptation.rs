@@ -53,6 +53,10 @@ pub struct AttemptAdaptation {
     pub ik_error_mm: f64,
     /// IK iterations over the plan's states.
     pub ik_iterations: usize,
+    /// The state of the largest IK miss, and the larger of its two hands' weights (1: a
+    /// contact state; below 1: approach or retreat; `None` without an adapted plan).
+    #[serde(default)]
+    pub ik_worst_state: Option<(usize, f64)>,
     /// Hands at the contact states (weight 1): the largest, over states and hands, of the
     /// closest the measured hand came to its box-relative target (today's box applied to the
     /// learned offset) while the plan was in and leaving that state, mm (`None`: the action
@@ -182,6 +186,14 @@ pub fn choose(
         shift_mm: adapted.map_or(0.0, |a| a.shift_m * 1e3),
         ik_error_mm: adapted.map_or(0.0, |a| a.error_m * 1e3),
         ik_iterations: adapted.map_or(0, Adapted::iterations),
+        ik_worst_state: adapted.and_then(|a| {
+            let k = (0..a.states.len())
+                .max_by(|&i, &j| a.states[i].error_m.total_cmp(&a.states[j].error_m))?;
+            let w = offsets
+                .and_then(|o| o.states.get(k))
+                .map_or(0.0, |s| s.hands[0].weight.max(s.hands[1].weight));
+            Some((k, w))
+        }),
         contact_error_mm: None,
     };
     let mut meter = ContactMeter::default();
