@@ -103,8 +103,8 @@ pub use model::{
     Summary, Watched, WorldChange,
 };
 pub use offsets::{
-    ActionOffsets, Body, BoxPose, CONTACT_M, FAR_M, HANDS, HandStats, MIN_BODY_SPREAD_M,
-    SPREAD_RATIO, StateOffsets, TrackPoint,
+    ActionOffsets, Body, BoxPose, CONTACT_M, FAR_M, HandStats, MIN_BODY_SPREAD_M, SPREAD_RATIO,
+    StateOffsets, TrackPoint,
 };
 pub use persist::{FORMAT_VERSION, MAGIC, temp_path};
 pub use rng::SplitMix64;

@@ -56,9 +56,6 @@ pub const SPREAD_RATIO: f64 = 0.5;
 /// move the box enough to tell).
 pub const MIN_BODY_SPREAD_M: f64 = 0.01;
 
-/// The two hands, in [`Body::hands`] order.
-pub const HANDS: [&str; 2] = ["left", "right"];
-
 /// How readily the adaptation moves each DOF: the arms freely, the waist at [`WAIST_MOBILITY`].
 /// The waist is shared by both hands and tilts the whole upper body: left free, the IK shifts
 /// a two-handed grip 4 cm sideways with 0.28 rad of waist, which turns both palms away from
