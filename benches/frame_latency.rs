@@ -19,8 +19,8 @@
 //!   `Retargeter::for_skeleton` + `MappingConfig::cmu_cgspeed()`, pushes the pose into an
 //!   `OnlineRecognizer` over 32 ten-state full-covariance HMMs (4 fitted with `Hmm::fit` on
 //!   retargeted windows of the clip, each replicated 8×), checks it with
-//!   `CollisionGuard::check_into`, and publishes a `RobotCommand` (the guard's hold rule of
-//!   §II-B applied). The recogniser and retargeter restart at every clip cycle (a segment).
+//!   the learner's `SafeFollower` (limits, then the guard's nearest free pose, §II-B), and
+//!   publishes a `RobotCommand`. The recogniser and retargeter restart at every clip cycle (a segment).
 //! - **command** thread — subscribes to `robot_command` and records arrival − capture. It
 //!   waits on events in both modes (`FRAME_LATENCY_SPIN_RECEIVER=1` makes it spin in spin
 //!   mode too: two spinners on this 2-core machine starve the publisher process).
@@ -59,9 +59,9 @@ use pipeline::{
     Bus, BusConfig, Header, MocapFrame, NodeContext, NodeRegistry, NodeStatus, PaceMode, Pacer,
     RobotCommand, Supervisor, WaitMode, Wake, child_main,
 };
-use pipeline::{COMMAND_GUARD_BLOCKED, CommandMode, NONE_ID};
+use pipeline::{COMMAND_COLLISION_LIMITED, CommandMode, NONE_ID};
 use retarget::{Bvh, MappingConfig, Retargeter, TeacherFrame};
-use sim::{CollisionGuard, RobotModel};
+use sim::{CollisionGuard, RobotModel, SafeFollower, Scene};
 
 /// Number of models the recogniser runs against.
 const MODELS: usize = 32;
@@ -365,13 +365,17 @@ struct Stages {
     retargeter: Retargeter,
     recognizer: OnlineRecognizer,
     guard: CollisionGuard,
+    follower: SafeFollower,
     clip_frames: u64,
 }
 
 fn build_stages() -> Result<Stages> {
     let bvh = clip()?;
     let mapping = MappingConfig::cmu_cgspeed()?;
-    let mut retargeter = Retargeter::for_skeleton(bvh.skeleton(), &mapping)?;
+    let urdf = asset("assets/hoap2.urdf");
+    let model =
+        RobotModel::from_urdf_file(&urdf).with_context(|| format!("loading {}", urdf.display()))?;
+    let mut retargeter = Retargeter::for_skeleton(bvh.skeleton(), &mapping, *model.limits())?;
     let poses = retargeter.retarget_clip(&bvh)?;
     retargeter.reset();
     let q: Vec<[f64; 9]> = poses.iter().map(|p| p.q).collect();
@@ -391,13 +395,19 @@ fn build_stages() -> Result<Stages> {
     let recognizer = OnlineRecognizer::new(
         (0..MODELS).map(|i| (vocabulary::ActionId(i as u32), &fitted[i % FITTED])),
     )?;
-    let urdf = asset("assets/hoap2.urdf");
-    let model =
-        RobotModel::from_urdf_file(&urdf).with_context(|| format!("loading {}", urdf.display()))?;
+    let guard = CollisionGuard::new(&model);
+    let rest = Scene::from_file(asset("assets/scenes/lab.json"))?.robot;
+    let follower = SafeFollower::new(
+        model.motion_limits(rest.max_acceleration_rad_s2)?,
+        1.0 / 120.0,
+        &rest.rest_pose,
+        &guard,
+    )?;
     Ok(Stages {
         retargeter,
         recognizer,
-        guard: CollisionGuard::new(&model),
+        follower,
+        guard,
         clip_frames: bvh.num_frames() as u64,
     })
 }
@@ -455,7 +465,6 @@ fn frame_node(
     let mut per_frame = LatencyStats::with_capacity(expect as usize + 1024);
     let mut inbound = LatencyStats::with_capacity(expect as usize + 1024);
     t.sent = vec![u64::MAX; expect as usize];
-    let mut pairs = Vec::with_capacity(16);
     let mut safe = [0.0; 9];
     let loop_start = thread_allocs();
     ctx.wait_loop(&[&frames], Duration::from_millis(100), |_| {
@@ -477,15 +486,19 @@ fn frame_node(
             }
             let t2 = clock.now_ns();
             let mut flags = 0;
-            match &pose {
-                Ok(p) if st.guard.check_into(&p.q, &mut pairs).is_ok() && pairs.is_empty() => {
-                    safe = p.q;
+            let mut target = safe;
+            // The learner's path (issue 15): joint, speed and acceleration limits, then the
+            // guard's nearest free pose.
+            match pose.as_ref().map(|p| st.follower.follow(&st.guard, &p.q)) {
+                Ok(Ok(out)) => {
+                    safe = out.sent;
+                    target = out.target;
+                    if out.collision_limited {
+                        flags |= COMMAND_COLLISION_LIMITED;
+                        t.blocked += 1;
+                    }
                 }
-                Ok(_) => {
-                    flags |= COMMAND_GUARD_BLOCKED;
-                    t.blocked += 1;
-                }
-                Err(_) => t.bad += 1,
+                _ => t.bad += 1,
             }
             let t3 = clock.now_ns();
             commands.send(&RobotCommand {
@@ -495,6 +508,8 @@ fn frame_node(
                 step: 0,
                 flags,
                 joints: safe,
+                target,
+                ..RobotCommand::default()
             })?;
             let t4 = clock.now_ns();
             if let Some(v) = t.sent.get_mut(f.header.sequence as usize) {

@@ -78,6 +78,39 @@ where
     Ok(())
 }
 
+/// The legend at `position` and, when there is one, a note along the bottom of a figure
+/// `height` px tall.
+fn legend_and_note<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    root: &DrawingArea<DB, Shift>,
+    position: SeriesLabelPosition,
+    note: &str,
+    height: u32,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(position)
+        .draw()?;
+    if !note.is_empty() {
+        root.draw(&Text::new(
+            note.to_owned(),
+            (70, i32::try_from(height).unwrap_or(560) - 18),
+            ("sans-serif", 13),
+        ))?;
+    }
+    Ok(())
+}
+
 /// Writes `fig` as `dir/stem.png` and `dir/stem.svg`; returns both paths.
 pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     register_font()?;
@@ -273,21 +306,13 @@ impl Figure for CurvesFigure {
                 Circle::new((x, y), 4, style)
             }))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .position(SeriesLabelPosition::LowerLeft)
-            .draw()?;
-        if !self.note.is_empty() {
-            root.draw(&Text::new(
-                self.note.clone(),
-                (70, i32::try_from(self.size().1).unwrap_or(560) - 18),
-                ("sans-serif", 13),
-            ))?;
-        }
-        Ok(())
+        legend_and_note(
+            &mut chart,
+            root,
+            SeriesLabelPosition::LowerLeft,
+            &self.note,
+            self.size().1,
+        )
     }
 }
 
@@ -608,5 +633,87 @@ impl Figure for HeatmapFigure {
             }
         }
         Ok(())
+    }
+}
+
+/// One joint of a mimicry over time: the target the robot was asked to follow, the pose it was
+/// sent, and shaded spans where the collision guard limited it.
+#[derive(Debug, Clone)]
+pub(crate) struct TrackFigure {
+    pub(crate) title: String,
+    pub(crate) y_label: String,
+    /// (t s, target rad, sent rad) per followed frame.
+    pub(crate) points: Vec<(f64, f64, f64)>,
+    /// (from s, to s) spans the guard limited.
+    pub(crate) limited: Vec<(f64, f64)>,
+    pub(crate) note: String,
+}
+
+impl Figure for TrackFigure {
+    fn size(&self) -> (u32, u32) {
+        (960, 480)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(t, q, s) in &self.points {
+            x0 = x0.min(t);
+            x1 = x1.max(t);
+            y0 = y0.min(q.min(s));
+            y1 = y1.max(q.max(s));
+        }
+        if x0 > x1 {
+            (x0, x1, y0, y1) = (0.0, 1.0, -1.0, 1.0);
+        }
+        let pad = 0.08 * (y1 - y0).max(0.2);
+        let (lo, hi) = (y0 - pad, y1 + pad);
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 15))
+            .draw()?;
+        let shade = RGBColor(230, 159, 0).mix(0.25);
+        chart
+            .draw_series(
+                self.limited
+                    .iter()
+                    .map(|&(a, b)| Rectangle::new([(a, lo), (b, hi)], shade.filled())),
+            )?
+            .label("collision-limited")
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], shade.filled()));
+        let series = [
+            ("target (retargeted)", hue(0), 0usize),
+            ("sent (limits + guard)", hue(1), 1usize),
+        ];
+        for (label, colour, k) in series {
+            let pts = self
+                .points
+                .iter()
+                .map(|&(t, q, s)| (t, if k == 0 { q } else { s }));
+            chart
+                .draw_series(LineSeries::new(pts, colour.stroke_width(2)))?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        legend_and_note(
+            &mut chart,
+            root,
+            SeriesLabelPosition::UpperRight,
+            &self.note,
+            self.size().1,
+        )
     }
 }

@@ -318,9 +318,20 @@ impl CommandMode {
     }
 }
 
-/// [`RobotCommand::flags`] bit: the collision guard rejected the requested pose and the
-/// command holds the last safe pose instead.
+/// [`RobotCommand::flags`] bit: the collision guard rejected the requested pose and no free
+/// step toward it was found: the command holds the last safe pose.
 pub const COMMAND_GUARD_BLOCKED: u32 = 1;
+/// [`RobotCommand::flags`] bit: the speed or acceleration limit kept at least one DOF short of
+/// the target ([`RobotCommand::rate_limited`] names them).
+pub const COMMAND_RATE_LIMITED: u32 = 2;
+/// [`RobotCommand::flags`] bit: the collision guard refused the limited pose and the command
+/// is the nearest free pose found instead ([`RobotCommand::pairs`] names what collided).
+pub const COMMAND_COLLISION_LIMITED: u32 = 4;
+/// [`RobotCommand::flags`] bit: the robot is on its way to the first pose of a mimicry, before
+/// following.
+pub const COMMAND_RAMP: u32 = 8;
+/// Link pairs a [`RobotCommand`] can name ([`RobotCommand::pairs`]).
+pub const COMMAND_MAX_PAIRS: usize = 8;
 
 wire_struct! {
     /// A joint target for the robot (service `robot_command`), after the collision guard.
@@ -334,10 +345,34 @@ wire_struct! {
         pub action_id: u32,
         /// Playback step within the action (0 when not playing back).
         pub step: u32,
-        /// Bit 0 ([`COMMAND_GUARD_BLOCKED`]).
+        /// Bits [`COMMAND_GUARD_BLOCKED`], [`COMMAND_RATE_LIMITED`],
+        /// [`COMMAND_COLLISION_LIMITED`], [`COMMAND_RAMP`].
         pub flags: u32,
-        /// Target joint angles in [`JOINT_NAMES`] order, radians.
+        /// The pose sent: joint angles in [`JOINT_NAMES`] order, radians.
         pub joints: [f64; ROBOT_DOF],
+        /// The pose asked for before the limits and the guard (the retargeted pose in mimicry,
+        /// the playback frame, the held pose), radians.
+        pub target: [f64; ROBOT_DOF],
+        /// DOF bit mask (bit `i`: DOF `i`) the speed or acceleration limit kept short.
+        pub rate_limited: u32,
+        /// DOF bit mask whose change of speed exceeded the acceleration limit (a stop the
+        /// guard forced).
+        pub accel_exceeded: u32,
+        /// Number of valid link pairs in `pairs`.
+        pub pair_count: u32,
+        /// Zero.
+        pub reserved: u32,
+        /// Link pairs that collided in the limited pose, as link-id bytes `(a, b)` (the
+        /// recorder's `link_names` order); entries past `pair_count` are zero.
+        pub pairs: [u8; 2 * COMMAND_MAX_PAIRS],
+    }
+}
+
+impl RobotCommand {
+    /// The valid link pairs of [`RobotCommand::pairs`], clamped to the array.
+    pub fn limiting_pairs(&self) -> impl Iterator<Item = (u8, u8)> + '_ {
+        let n = (self.pair_count as usize).min(COMMAND_MAX_PAIRS);
+        self.pairs[..2 * n].chunks_exact(2).map(|p| (p[0], p[1]))
     }
 }
 

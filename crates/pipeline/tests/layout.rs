@@ -27,8 +27,10 @@ const _: () = {
     assert!(offset_of!(MocapFrame, objects) == 1064);
     assert!(size_of::<RetargetedPose>() == 104);
     assert!(offset_of!(RetargetedPose, joints) == 32);
-    assert!(size_of::<RobotCommand>() == 112);
+    assert!(size_of::<RobotCommand>() == 216);
     assert!(offset_of!(RobotCommand, joints) == 40);
+    assert!(offset_of!(RobotCommand, target) == 112);
+    assert!(offset_of!(RobotCommand, pairs) == 200);
     assert!(size_of::<WorldState>() == 1408);
     assert!(offset_of!(WorldState, links) == 384);
     assert!(size_of::<Event>() == 120);

@@ -173,6 +173,7 @@ fn foxglove_and_json_channels_have_the_exact_schema_names() {
         ("/tf", "foxglove.FrameTransforms"),
         ("/scene", "foxglove.SceneUpdate"),
         ("/robot/joint_states", "foxglove.JointStates"),
+        ("/robot/command", "hoapimit.json.Command"),
         ("/teacher/joint_states", "foxglove.JointStates"),
         ("/recognition", "hoapimit.json.Recognition"),
         ("/decisions", "hoapimit.json.Decision"),
@@ -362,7 +363,8 @@ fn an_independent_python_reader_accepts_the_recording() {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/check_mcap.py");
     let expected = serde_json::json!({
         "/raw/mocap": 12, "/raw/events": 12, "/raw/world": 12, "/tf": 12, "/scene": 1,
-        "/robot/joint_states": 12, "/teacher/joint_states": 12, "/recognition": 12,
+        "/robot/joint_states": 12, "/robot/command": 12, "/teacher/joint_states": 12,
+        "/recognition": 12,
         "/decisions": 12, "/model_updates": 12, "/events": 12,
     });
     let out = match std::process::Command::new("python3")

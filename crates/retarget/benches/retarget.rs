@@ -49,7 +49,11 @@ fn retarget_frame(c: &mut Criterion) {
         eprintln!("shipped mapping does not parse");
         return;
     };
-    let Ok(mut r) = Retargeter::for_skeleton(bvh.skeleton(), &config) else {
+    // Wide limits: the bench measures the arithmetic, whatever the robot's limits are.
+    let Ok(limits) = vocabulary::JointLimits::new([-3.0; 9], [3.0; 9]) else {
+        return;
+    };
+    let Ok(mut r) = Retargeter::for_skeleton(bvh.skeleton(), &config, limits) else {
         eprintln!("mapping does not fit the clip");
         return;
     };
@@ -65,10 +69,7 @@ fn retarget_frame(c: &mut Criterion) {
         black_box(step().ok());
     });
 
-    let mut joint = Retargeter::joint_space(
-        retarget::LinearMap::identity(),
-        vocabulary::JointLimits::HOAP2,
-    );
+    let mut joint = Retargeter::joint_space(retarget::LinearMap::identity(), limits);
     let q = [0.1, 1.2, 0.2, -0.3, -0.8, 1.1, -0.2, 0.3, -0.7];
     c.bench_function("retarget_one_frame/joint_space", |b| {
         b.iter(|| {

@@ -181,6 +181,17 @@ impl Skeleton {
         self.by_name.get(name).copied()
     }
 
+    /// Index of the joint called `name`, which configuration field `field` names.
+    ///
+    /// # Errors
+    /// [`Error::UnknownJoint`] naming the field and the joint.
+    pub fn require(&self, field: &str, name: &str) -> Result<usize> {
+        self.joint_index(name).ok_or_else(|| Error::UnknownJoint {
+            field: field.to_owned(),
+            name: name.to_owned(),
+        })
+    }
+
     /// Whether `ancestor` lies on the path from `joint` to the root (a joint is its own
     /// ancestor).
     #[must_use]

@@ -334,14 +334,7 @@ impl Extractor {
         right: &ArmJoints,
         band: GimbalBand,
     ) -> Result<Self> {
-        let find = |field: &str, name: &str| {
-            skeleton
-                .joint_index(name)
-                .ok_or_else(|| Error::UnknownJoint {
-                    field: field.to_owned(),
-                    name: name.to_owned(),
-                })
-        };
+        let find = |field: &str, name: &str| skeleton.require(field, name);
         let below = |field: &str, a: usize, b: usize| {
             if skeleton.is_ancestor(a, b) && a != b {
                 Ok(())

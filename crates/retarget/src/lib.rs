@@ -21,7 +21,9 @@
 //! assert_eq!((bvh.num_frames(), bvh.skeleton().num_channels()), (401, 96));
 //!
 //! let config = MappingConfig::cmu_cgspeed()?;
-//! let mut retargeter = Retargeter::for_skeleton(bvh.skeleton(), &config)?;
+//! // The robot's joint limits: in a deployment, the simulator's model of its URDF.
+//! let limits = vocabulary::JointLimits::new([-3.0; 9], [3.0; 9])?;
+//! let mut retargeter = Retargeter::for_skeleton(bvh.skeleton(), &config, limits)?;
 //! let pose = retargeter.step(TeacherFrame::Skeleton(bvh.frame(0).ok_or("the clip has no frame 0")?))?;
 //! // T-pose: left arm out sideways (roll 82°), pitch 90°, no elbow flexion.
 //! assert!((pose.q[Dof::LeftShoulderRoll.index()] - 82f64.to_radians()).abs() < 1e-9);
@@ -35,6 +37,7 @@ mod error;
 mod extract;
 mod linear_map;
 mod mapping;
+mod reference;
 mod retargeter;
 
 pub use nalgebra;
@@ -44,4 +47,5 @@ pub use error::{Error, Result};
 pub use extract::{ArmJoints, Axes, Extractor, GimbalBand, WaistJoints};
 pub use linear_map::{CalibrationPair, LinearMap};
 pub use mapping::{AxesNames, CMU_CGSPEED_JSON, MappingConfig};
+pub use reference::{MAX_BEND_DEG, MAX_SPREAD_DEG, MAX_TILT_DEG, ReferencePose};
 pub use retargeter::{RetargetedPose, Retargeter, TeacherFrame, TrajectorySummary};

@@ -22,15 +22,15 @@
 //! ```
 //!
 //! `linear_map` may give `"matrix"` (9 rows of 9, row = robot DOF) instead of `"gain"`.
-//! An optional `"limits": { "lower_rad": [...], "upper_rad": [...] }` overrides the HOAP-2
-//! limits of DESIGN.md.
+//! The joint limits are not part of a mapping: they are the robot's, read from its URDF, and
+//! given to [`crate::Retargeter::for_skeleton`]. A file that still has the `"limits"` key of
+//! earlier versions is refused with a message that says so.
 
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::extract::{ArmJoints, Axes, GimbalBand, WaistJoints};
 use crate::linear_map::LinearMap;
-use vocabulary::JointLimits;
 
 /// The value of the `format` field.
 pub(crate) const FORMAT: &str = "hoapimit-retarget-mapping";
@@ -74,12 +74,12 @@ pub struct MappingConfig {
     pub right_arm: ArmJoints,
     /// Human → robot linear map.
     pub linear_map: LinearMap,
-    /// Joint limits; HOAP-2 (DESIGN.md) when absent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub limits: Option<JointLimits>,
     /// Inner and outer edge of the shoulder's gimbal band, degrees from roll = ±90°.
     #[serde(default = "default_band")]
     pub gimbal_band_deg: [f64; 2],
+    /// The `"limits"` key of earlier versions, kept only to refuse it with a clear message.
+    #[serde(default, rename = "limits", skip_serializing)]
+    legacy_limits: Option<serde_json::Value>,
 }
 
 fn default_band() -> [f64; 2] {
@@ -129,6 +129,14 @@ impl MappingConfig {
     }
 
     fn validate(&self) -> Result<()> {
+        if self.legacy_limits.is_some() {
+            return Err(Error::Config {
+                field: "limits".into(),
+                reason: "joint limits are the robot's and come from its URDF, not from a \
+                         mapping: remove the key"
+                    .into(),
+            });
+        }
         if self.format != FORMAT {
             return Err(Error::Config {
                 field: "format".into(),
@@ -165,12 +173,6 @@ impl MappingConfig {
             reason: e.to_string(),
         })
     }
-
-    /// The limits (HOAP-2 unless overridden).
-    #[must_use]
-    pub fn limits(&self) -> JointLimits {
-        self.limits.unwrap_or_default()
-    }
 }
 
 #[cfg(test)]
@@ -183,7 +185,6 @@ mod tests {
         assert_eq!(c.waist.pelvis, "Hips");
         assert_eq!(c.left_arm.upper_arm, "LeftArm");
         assert_eq!(c.linear_map, LinearMap::identity());
-        assert_eq!(c.limits(), JointLimits::HOAP2);
         assert_eq!(c.axes().unwrap(), Axes::cmu_cgspeed());
         let back = MappingConfig::from_json_str(&c.to_json_string().unwrap()).unwrap();
         assert_eq!(back, c);
@@ -200,6 +201,19 @@ mod tests {
         let e = MappingConfig::from_json_str(&good.replace("\"version\": 1", "\"version\": 2"))
             .unwrap_err();
         assert!(matches!(&e, Error::Config { field, .. } if field == "version"));
+        // The joint limits are the robot's (its URDF): an old mapping's key is refused, said so.
+        let legacy = good.replacen(
+            "\"gimbal_band_deg\"",
+            "\"limits\": {\"lower_rad\": [0,0,0,0,0,0,0,0,0], \"upper_rad\": [1,1,1,1,1,1,1,1,1]},\n  \"gimbal_band_deg\"",
+            1,
+        );
+        assert_ne!(legacy, good);
+        let e = MappingConfig::from_json_str(&legacy).unwrap_err();
+        assert!(
+            matches!(&e, Error::Config { field, .. } if field == "limits"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("URDF"), "{e}");
         let e = MappingConfig::from_json_str(&good.replace("\"waist\"", "\"waste\"")).unwrap_err();
         assert!(matches!(e, Error::Json { line, .. } if line > 1), "{e}");
         let e = MappingConfig::from_json_str(&good.replace("\"gain\"", "\"gains\"")).unwrap_err();

@@ -7,7 +7,9 @@
 //! use retarget::{Bvh, MappingConfig, Retargeter, TeacherFrame, TrajectorySummary};
 //!
 //! let bvh = Bvh::from_path("../../assets/mocap/115_02.bvh")?;
-//! let mut r = Retargeter::for_skeleton(bvh.skeleton(), &MappingConfig::cmu_cgspeed()?)?;
+//! // The robot's joint limits (in a deployment: the simulator's model of its URDF).
+//! let limits = vocabulary::JointLimits::new([-3.0; 9], [3.0; 9])?;
+//! let mut r = Retargeter::for_skeleton(bvh.skeleton(), &MappingConfig::cmu_cgspeed()?, limits)?;
 //! let mut poses = Vec::with_capacity(bvh.num_frames());
 //! for (k, row) in bvh.frames().enumerate() {
 //!     let t = k as f64 * bvh.frame_time(); // capture time of the row, seconds
@@ -18,7 +20,7 @@
 //! }
 //! let summary = TrajectorySummary::from_poses(&poses);
 //! assert_eq!(summary.frames, 401);
-//! # Ok::<(), retarget::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 use crate::bvh::{Bvh, Skeleton, check_frame};
@@ -86,13 +88,17 @@ impl Retargeter {
         }
     }
 
-    /// A retargeter for `skeleton` (e.g. `bvh.skeleton()`) with the joints, axes, linear map,
-    /// limits and gimbal band of `config`.
+    /// A retargeter for `skeleton` (e.g. `bvh.skeleton()`) with the joints, axes, linear map
+    /// and gimbal band of `config`, clamping to `limits` (the robot's, from its URDF).
     ///
     /// # Errors
     /// [`Error::UnknownJoint`], [`Error::NotDescendant`] or [`Error::Config`] when `config`
     /// does not fit the skeleton.
-    pub fn for_skeleton(skeleton: &Skeleton, config: &MappingConfig) -> Result<Self> {
+    pub fn for_skeleton(
+        skeleton: &Skeleton,
+        config: &MappingConfig,
+        limits: JointLimits,
+    ) -> Result<Self> {
         let extractor = Extractor::new(
             skeleton,
             config.axes()?,
@@ -104,7 +110,7 @@ impl Retargeter {
         Ok(Self {
             extractor: Some(extractor),
             map: config.linear_map,
-            limits: config.limits(),
+            limits,
             prev: None,
             frame: 0,
         })
@@ -253,9 +259,19 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    /// Limits shaped like the HOAP-2's where the tests look: the waist bends forward only
+    /// (−0.0175), the left elbow flexes only (0.01745).
+    fn limits() -> JointLimits {
+        let mut lo = [-1.5; NUM_DOF];
+        let mut hi = [1.5; NUM_DOF];
+        lo[0] = -0.0175;
+        hi[4] = 0.01745;
+        JointLimits::new(lo, hi).unwrap()
+    }
+
     #[test]
     fn joint_space_frames_are_mapped_clamped_and_checked() {
-        let mut r = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
+        let mut r = Retargeter::joint_space(LinearMap::identity(), limits());
         let mut q = [0.0; NUM_DOF];
         q[1] = 1.0;
         q[4] = 0.5; // elbow beyond its upper limit
@@ -299,7 +315,7 @@ mod tests {
 
     #[test]
     fn summary_counts_clamps_and_jumps() {
-        let mut r = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
+        let mut r = Retargeter::joint_space(LinearMap::identity(), limits());
         let mut poses = Vec::new();
         for k in 0..4 {
             let mut q = [0.0; NUM_DOF];
@@ -319,7 +335,7 @@ mod tests {
     #[test]
     fn overflowing_map_is_an_error_not_an_infinity() {
         let m = LinearMap::diagonal([1e308; NUM_DOF], [0.0; NUM_DOF]).unwrap();
-        let mut r = Retargeter::joint_space(m, JointLimits::HOAP2);
+        let mut r = Retargeter::joint_space(m, limits());
         let e = r.step(TeacherFrame::Joints(&[10.0; NUM_DOF])).unwrap_err();
         assert!(matches!(e, Error::NonFiniteOutput { frame: 0, dof: 0 }));
     }

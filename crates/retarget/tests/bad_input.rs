@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{clip, clip_bytes, retargeter};
+use common::{clip, clip_bytes, retargeter, urdf_limits};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -312,7 +312,7 @@ fn mapping_that_does_not_fit_the_skeleton_names_the_field() {
     let json = retarget::CMU_CGSPEED_JSON;
     let c =
         MappingConfig::from_json_str(&json.replace("\"LeftForeArm\"", "\"LeftElbow\"")).unwrap();
-    let e = Retargeter::for_skeleton(bvh.skeleton(), &c).unwrap_err();
+    let e = Retargeter::for_skeleton(bvh.skeleton(), &c, urdf_limits()).unwrap_err();
     assert!(
         matches!(&e, Error::UnknownJoint { field, name } if field == "left_arm.forearm" && name == "LeftElbow"),
         "{e}"
@@ -321,7 +321,7 @@ fn mapping_that_does_not_fit_the_skeleton_names_the_field() {
         &json.replace("\"pelvis\": \"Hips\"", "\"pelvis\": \"LeftHand\""),
     )
     .unwrap();
-    let e = Retargeter::for_skeleton(bvh.skeleton(), &c).unwrap_err();
+    let e = Retargeter::for_skeleton(bvh.skeleton(), &c, urdf_limits()).unwrap_err();
     assert!(
         matches!(&e, Error::NotDescendant { field, .. } if field == "waist.chest"),
         "{e}"
@@ -330,7 +330,7 @@ fn mapping_that_does_not_fit_the_skeleton_names_the_field() {
         &json.replace("[0.0, -0.8660254037844386, 0.5]", "[1.0, 0.0, 0.0]"),
     )
     .unwrap();
-    let e = Retargeter::for_skeleton(bvh.skeleton(), &c).unwrap_err();
+    let e = Retargeter::for_skeleton(bvh.skeleton(), &c, urdf_limits()).unwrap_err();
     assert!(
         matches!(&e, Error::Config { field, .. } if field == "left_arm.elbow_flexion_axis"),
         "{e}"
@@ -415,7 +415,7 @@ proptest! {
                 prop_assert!(bvh.frames().all(|f| f.iter().all(|v| v.is_finite())));
                 // A mutation may rename a joint: then the mapping does not fit, a typed error.
                 let config = MappingConfig::cmu_cgspeed().unwrap();
-                if let Ok(mut r) = Retargeter::for_skeleton(bvh.skeleton(), &config) {
+                if let Ok(mut r) = Retargeter::for_skeleton(bvh.skeleton(), &config, urdf_limits()) {
                     for f in bvh.frames() {
                         if let Ok(p) = r.step(TeacherFrame::Skeleton(f)) {
                             prop_assert!(r.limits().contains(&p.q));

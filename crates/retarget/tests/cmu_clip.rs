@@ -15,17 +15,39 @@
 mod common;
 
 use approx::assert_relative_eq;
-use common::{channel, clip, clip_bytes, deg, mocap_dir, retargeter};
+use common::{channel, clip, clip_bytes, deg, mocap_dir, retargeter, urdf_limits};
 use retarget::nalgebra::{Matrix3, Vector3};
 use retarget::{Axes, LinearMap, Pose, Retargeter, TeacherFrame};
-use vocabulary::{Dof, JointLimits, NUM_DOF};
+use vocabulary::{Dof, NUM_DOF};
 
 /// Expected counts of every clip shipped in `assets/mocap/` (from the CMU/cgspeed README).
 /// A clip added without an entry here fails `every_clip_in_assets_loads_with_its_counts`.
 const CLIPS: &[(&str, usize, usize, usize)] = &[
     // file, frames, channels, joints
     ("115_02.bvh", 401, 96, 31),
+    ("115_03.bvh", 453, 96, 31),
+    ("115_04.bvh", 382, 96, 31),
+    ("115_05.bvh", 586, 96, 31),
 ];
+
+/// Each shipped clip starts with exactly one reference pose (the converter's T-pose, as the
+/// mocap README says), and no captured frame of any clip is one.
+#[test]
+fn the_reference_pose_is_found_in_every_clip_and_only_at_its_start() {
+    let config = retarget::MappingConfig::cmu_cgspeed().unwrap();
+    for &(name, ..) in CLIPS {
+        let bvh = retarget::Bvh::from_path(mocap_dir().join(name)).unwrap();
+        let mut r = retarget::ReferencePose::new(bvh.skeleton(), &config).unwrap();
+        assert_eq!(r.leading(&bvh).unwrap(), 1, "{name}");
+        let later = (1..bvh.num_frames())
+            .filter(|&i| {
+                r.is_reference(bvh.skeleton(), bvh.frame(i).unwrap())
+                    .unwrap()
+            })
+            .count();
+        assert_eq!(later, 0, "{name}: a captured frame taken for a T-pose");
+    }
+}
 
 #[test]
 fn every_clip_in_assets_loads_with_its_counts() {
@@ -286,7 +308,7 @@ fn whole_clip_is_smooth_within_limits_and_deterministic() {
     let mut r = retargeter(&bvh);
     let poses = r.retarget_clip(&bvh).unwrap();
     assert_eq!(poses.len(), bvh.num_frames());
-    let limits = JointLimits::HOAP2;
+    let limits = urdf_limits();
     // Frame 0 is the converter's T-pose, not captured motion (assets/mocap/README.md):
     // smoothness is checked over the captured frames 1..=400.
     let mut max_jump = [0.0f64; NUM_DOF];
@@ -343,7 +365,7 @@ fn simulated_teacher_joint_frames_take_the_same_path() {
     // targets as the skeleton path, frame for frame.
     let bvh = clip();
     let poses = retargeter(&bvh).retarget_clip(&bvh).unwrap();
-    let mut joint = Retargeter::joint_space(LinearMap::identity(), JointLimits::HOAP2);
+    let mut joint = Retargeter::joint_space(LinearMap::identity(), urdf_limits());
     for p in &poses {
         let q = joint.step(TeacherFrame::Joints(&p.human)).unwrap();
         assert_eq!(q.q, p.q);

@@ -35,12 +35,14 @@
 
 pub mod adaptation;
 mod merge;
+mod mimicry;
 mod nodes;
 mod run;
 mod shared;
 mod supervisor;
 
 pub use adaptation::{AdaptationTotals, AttemptAdaptation, Played};
+pub use mimicry::{MimicPlan, RAMP_MARGIN_TICKS, mimic_plan};
 pub use nodes::{
     ForwardModelSource, IterationRow, KEY_HELP, Key, KeyLog, LearnerReport, NodeName, Ready,
     ScoreRow, SegmentRow, StopReason, mimic_ticks, registry,

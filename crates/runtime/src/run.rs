@@ -48,6 +48,9 @@ pub enum SourceSpec {
         path: PathBuf,
         /// Joint mapping (default: the shipped CMU mapping).
         mapping: Option<PathBuf>,
+        /// Follow a leading reference pose (T-pose) too, instead of skipping it.
+        #[serde(default)]
+        keep_first_frame: bool,
     },
     /// The simulated teacher driven by the keys a human presses (see [`crate::Key`]),
     /// starting in `mode`. Runs as a thread of the process that reads the keys.

@@ -242,6 +242,38 @@ impl CollisionGuard {
         matches!(self.first_collision(q), Ok(None))
     }
 
+    /// Colliding link pairs of `q` by brute force: every tested box pair through parry's
+    /// generic intersection query, without the bounding-sphere cut or the early exit. Slow;
+    /// for cross-checks of the fast path (tests and benchmarks).
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteTarget`] if an angle is NaN or infinite.
+    pub fn check_brute_force(&self, q: &Joints) -> Result<Vec<(LinkId, LinkId)>> {
+        ensure_finite(q)?;
+        let boxes = self.posed_boxes(q);
+        let mut out = Vec::new();
+        for &(i, j) in &self.pairs {
+            let (a, b) = (&boxes[usize::from(i)], &boxes[usize::from(j)]);
+            let cuboid = |h: &Vector3<f64>| {
+                let h = h.add_scalar(self.margin);
+                Cuboid::new(Vector::new(h.x as f32, h.y as f32, h.z as f32))
+            };
+            let hit = parry3d::query::intersection_test(
+                &crate::convert::pose_to_parry(&a.1),
+                &cuboid(&a.2),
+                &crate::convert::pose_to_parry(&b.1),
+                &cuboid(&b.2),
+            )
+            // An unsupported shape pair would be a colliding one, never a free one.
+            .map_or(true, |r| r.intersecting);
+            let lp = ordered(a.0, b.0);
+            if hit && !out.contains(&lp) {
+                out.push(lp);
+            }
+        }
+        Ok(out)
+    }
+
     /// Test every pair; `on_hit` returns whether to continue.
     fn scan(&self, q: &Joints, mut on_hit: impl FnMut((LinkId, LinkId)) -> bool) -> Result<()> {
         ensure_finite(q)?;
@@ -316,13 +348,14 @@ fn overlap(a: &Posed, ca: &Cuboid, b: &Posed, cb: &Cuboid) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     // 1.5708 below is the DESIGN table's rounded value (limits, hanging arms), not π/2.
     #![allow(clippy::approx_constant)]
     use super::*;
     use crate::model::LinkId::*;
 
-    fn guard() -> CollisionGuard {
+    /// The shipped robot's guard (for this crate's tests).
+    pub(crate) fn guard() -> CollisionGuard {
         let m = RobotModel::from_urdf_file(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../assets/hoap2.urdf"
@@ -331,7 +364,8 @@ mod tests {
         CollisionGuard::new(&m)
     }
 
-    const REST: Joints = [
+    /// The lab's rest pose: arms hanging, elbows slightly bent.
+    pub(crate) const REST: Joints = [
         0.0, 1.5708, 0.1745, 0.0, -0.4363, 1.5708, -0.1745, 0.0, -0.4363,
     ];
 
@@ -480,21 +514,7 @@ mod tests {
             fn check_agrees_with_brute_force_and_margin_is_monotone(q in pose()) {
                 let g = guard();
                 let hits = g.check(&q).unwrap();
-                let boxes = g.posed_boxes(&q);
-                let mut brute = Vec::new();
-                for &(i, j) in &g.pairs {
-                    let (a, b) = (&boxes[i as usize], &boxes[j as usize]);
-                    let ha = a.2.add_scalar(g.margin());
-                    let hb = b.2.add_scalar(g.margin());
-                    let ca = Cuboid::new(Vector::new(ha.x as f32, ha.y as f32, ha.z as f32));
-                    let cb = Cuboid::new(Vector::new(hb.x as f32, hb.y as f32, hb.z as f32));
-                    let pa = crate::convert::pose_to_parry(&a.1);
-                    let pb = crate::convert::pose_to_parry(&b.1);
-                    if parry3d::query::intersection_test(&pa, &ca, &pb, &cb).unwrap().intersecting {
-                        let lp = ordered(a.0, b.0);
-                        if !brute.contains(&lp) { brute.push(lp); }
-                    }
-                }
+                let brute = g.check_brute_force(&q).unwrap();
                 prop_assert_eq!(&hits, &brute);
                 let big = CollisionGuard::builder(g.model()).margin(0.02).build().unwrap();
                 if !hits.is_empty() {

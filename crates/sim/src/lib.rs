@@ -54,6 +54,7 @@
 mod collision_guard;
 pub(crate) mod convert;
 mod error;
+mod follow;
 pub(crate) mod ik;
 mod model;
 pub(crate) mod physics;
@@ -64,6 +65,7 @@ mod world;
 
 pub use collision_guard::{CollisionGuard, DEFAULT_MARGIN, GuardBuilder};
 pub use error::{Error, Result};
+pub use follow::{Followed, MAX_REPORTED_PAIRS, SafeFollower, distance, largest_steps};
 pub use model::{
     CollisionBox, JointSpec, LinkId, LinkPoses, LinkSpec, N_LINKS, RobotModel, SimBody, SimJoint,
 };

@@ -609,10 +609,29 @@ impl RobotModel {
         self.dof_joint.get(dof).map(|&j| &self.joints[j])
     }
 
-    /// The joint limits of the 9 DOF.
+    /// The joint limits of the 9 DOF (the URDF's `<limit lower upper>`).
     #[must_use]
     pub fn limits(&self) -> &JointLimits {
         &self.limits
+    }
+
+    /// The largest speed of each DOF, rad/s (the URDF's `<limit velocity>`).
+    #[must_use]
+    pub fn velocity_limits(&self) -> Joints {
+        std::array::from_fn(|d| self.joints[self.dof_joint[d]].velocity)
+    }
+
+    /// Joint limits and speeds from the URDF with `acceleration` (rad/s², every DOF; the
+    /// scene's `max_acceleration_rad_s2`): what every command to this robot is kept within.
+    ///
+    /// # Errors
+    /// [`Error::Config`] if `acceleration` is not a positive number.
+    pub fn motion_limits(&self, acceleration: f64) -> Result<vocabulary::MotionLimits> {
+        vocabulary::MotionLimits::new(self.limits, self.velocity_limits(), [acceleration; NUM_DOF])
+            .map_err(|e| Error::Config {
+                field: "max_acceleration_rad_s2",
+                reason: e.to_string(),
+            })
     }
 
     /// The serial chain from the base frame O_r (pelvis) to link `end`, for
@@ -846,11 +865,15 @@ mod tests {
     /// One DESIGN.md row: joint, anchor, axis, lower, upper, child, child mass.
     type Row = (&'static str, [f64; 3], [f64; 3], f64, f64, LinkId, f64);
 
-    /// The URDF's limits are `vocabulary`'s default table, to the bit: a node that clamps with
-    /// [`JointLimits::HOAP2`] sends what the robot, which reads the URDF, would.
+    /// The motion limits are the URDF's speeds and the given acceleration.
     #[test]
-    fn urdf_limits_are_the_design_table() {
-        assert_eq!(model().limits(), &JointLimits::HOAP2);
+    fn motion_limits_come_from_the_urdf() {
+        let m = model();
+        let l = m.motion_limits(50.0).unwrap();
+        assert_eq!(l.position(), m.limits());
+        assert_eq!(l.velocity(), &[5.0; NUM_DOF]);
+        assert_eq!(l.acceleration(), &[50.0; NUM_DOF]);
+        assert!(m.motion_limits(0.0).is_err());
     }
 
     /// The hands' chains give the model's forward kinematics, for any pose.

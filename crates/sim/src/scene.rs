@@ -105,6 +105,10 @@ pub struct StationSpec {
     pub gravity_compensation: bool,
     /// The table.
     pub table: TableSpec,
+    /// The largest joint acceleration a command may ask of this body, rad/s² (every DOF; the
+    /// speeds are the URDF's `<limit velocity>`). Only the robot's commands are limited by it.
+    #[serde(default = "default_max_acceleration")]
+    pub max_acceleration_rad_s2: f64,
     /// The box's start: `xyz[0..2]` on the table (base frame), `xyz[2]` is ignored and
     /// recomputed so that the box rests on the table top.
     pub box_start: Placement,
@@ -112,6 +116,14 @@ pub struct StationSpec {
     /// absent: put back exactly. Used by [`crate::World::reset_imprecise`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reset_noise: Option<ResetNoise>,
+}
+
+/// A servo of the HOAP-2's class reaches its 5 rad/s in 25 ms. Measured on the CMU box
+/// pickups (README, mimic): at 50 rad/s² the robot lags 0.2–0.28 rad on average and gets no
+/// closer to a reversing target on up to 4.4 % of the frames (braking); at 200, 0.09–0.11 rad
+/// and at most 1.6 %.
+fn default_max_acceleration() -> f64 {
+    200.0
 }
 
 /// The spread of a hand-made reset: the box lands displaced from its start by a Gaussian
@@ -263,6 +275,12 @@ impl Check<'_> {
         )?;
         self.range(&format!("{p}.link_friction"), s.link_friction, 0.0, 5.0)?;
         self.range(&format!("{p}.hand_friction"), s.hand_friction, 0.0, 5.0)?;
+        self.range(
+            &format!("{p}.max_acceleration_rad_s2"),
+            s.max_acceleration_rad_s2,
+            1e-3,
+            1e4,
+        )?;
         self.finite(&format!("{p}.table.top_center"), &s.table.top_center)?;
         self.sizes(&format!("{p}.table.size"), &s.table.size, 100.0)?;
         self.range(&format!("{p}.table.friction"), s.table.friction, 0.0, 5.0)?;

@@ -3,9 +3,10 @@
 //! * [`Dof`], [`Joints`], [`DofMask`] — the HOAP-2's 9 degrees of freedom in the order of
 //!   every joint vector of the workspace (DESIGN.md), their names (which are also the URDF
 //!   joint names) and sets of them.
-//! * [`JointLimits`] — lower and upper bounds per DOF. [`JointLimits::HOAP2`] is the DESIGN.md
-//!   table; the simulator reads the same numbers from `assets/hoap2.urdf` and a test keeps the
-//!   two equal, so a node may use either and clamps the same.
+//! * [`JointLimits`] and [`MotionLimits`] — lower and upper bounds, speeds and accelerations
+//!   per DOF, and [`RateLimiter`], which keeps a stream of commands within them. The numbers
+//!   come from one place, the robot's URDF (and the scene's acceleration limit), read by the
+//!   simulator's model: no crate keeps a copy.
 //! * [`Origin`], [`ObjectObservation`], [`Origins`], [`OriginId`] — the three origins of paper
 //!   §II-C (O_v, O_h, O_r) and the object observation `[X, Y, Z, θx, θy, θz, σx, σy, σz]`
 //!   expressed relative to one of them.
@@ -20,12 +21,16 @@
 //! ```
 //! use vocabulary::{Dof, JointLimits, NUM_DOF};
 //!
+//! // Elbows that only flex (in the robot this comes from its URDF).
+//! let mut upper = [1.5; NUM_DOF];
+//! upper[Dof::LeftElbow.index()] = 0.01745;
+//! let limits = JointLimits::new([-1.5; NUM_DOF], upper)?;
 //! let mut q = [0.0; NUM_DOF];
 //! q[Dof::LeftElbow.index()] = 0.5; // hyper-extended
-//! let (sent, clamped) = JointLimits::HOAP2.clamp(&q)?;
+//! let (sent, clamped) = limits.clamp(&q)?;
 //! assert_eq!(clamped.iter().collect::<Vec<_>>(), vec![Dof::LeftElbow]);
 //! assert_eq!(sent[Dof::LeftElbow.index()], 0.01745);
-//! # Ok::<(), vocabulary::NonFinite>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
 
@@ -34,6 +39,7 @@ mod calibration;
 mod dof;
 mod error;
 mod limits;
+mod motion;
 mod origin;
 
 pub use action::{ActionId, Selection};
@@ -41,6 +47,7 @@ pub use calibration::Calibration;
 pub use dof::{Dof, DofMask, Joints, NUM_DOF, ensure_finite};
 pub use error::{Error, NonFinite, Result};
 pub use limits::JointLimits;
+pub use motion::{MotionLimits, Proposal, RateLimiter};
 pub use origin::{OBSERVATION_LEN, ObjectObservation, Origin, OriginId, Origins};
 
 /// Re-exported so that callers use the same nalgebra as the API.

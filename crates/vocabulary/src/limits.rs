@@ -1,4 +1,5 @@
-//! Joint limits of the 9 DOF.
+//! Joint limits of the 9 DOF. The numbers come from the robot's URDF (read by the simulator's
+//! model); this type has none of its own.
 
 use crate::dof::{Dof, DofMask, Joints, NUM_DOF, ensure_finite};
 use crate::error::{Error, NonFinite, Result};
@@ -36,19 +37,6 @@ impl From<JointLimits> for LimitsRepr {
 }
 
 impl JointLimits {
-    /// The HOAP-2 limits of DESIGN.md's table; `assets/hoap2.urdf` has the same numbers
-    /// (the simulator's test `urdf_limits_are_the_design_table` keeps them equal).
-    // The waist's upper limit is the table's 1.5708 rad (90°), not π/2 itself.
-    #[allow(clippy::approx_constant)]
-    pub const HOAP2: JointLimits = JointLimits {
-        lower: [
-            -0.0175, -1.5882, -0.0175, -1.5882, -2.0071, -1.5882, -1.6755, -1.5882, -2.0071,
-        ],
-        upper: [
-            1.5708, 2.6354, 1.6755, 1.5882, 0.01745, 2.6354, 0.0175, 1.5882, 0.01745,
-        ],
-    };
-
     /// Limits from lower and upper bounds.
     ///
     /// # Errors
@@ -107,19 +95,22 @@ impl JointLimits {
     }
 }
 
-impl Default for JointLimits {
-    fn default() -> Self {
-        Self::HOAP2
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Limits shaped like the HOAP-2's (waist bends forward only, elbows flex only).
+    fn limits() -> JointLimits {
+        let mut lo = [-1.5; NUM_DOF];
+        let mut hi = [1.5; NUM_DOF];
+        lo[0] = -0.0175;
+        hi[4] = 0.01745;
+        JointLimits::new(lo, hi).unwrap()
+    }
+
     #[test]
     fn clamp_reports_clamped_dofs_and_refuses_non_finite() {
-        let l = JointLimits::HOAP2;
+        let l = limits();
         let mut q = [0.0; NUM_DOF];
         q[0] = -0.5; // waist below −1°
         q[4] = 0.5; // left elbow hyper-extended
@@ -139,18 +130,18 @@ mod tests {
 
     #[test]
     fn limits_are_validated_and_roundtrip_json() {
-        let mut lo = *JointLimits::HOAP2.lower();
+        let mut lo = *limits().lower();
         lo[3] = 5.0;
-        let e = JointLimits::new(lo, *JointLimits::HOAP2.upper()).unwrap_err();
+        let e = JointLimits::new(lo, *limits().upper()).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "joint limits of DOF 3 (l_upper_arm_twist): [5, 1.5882] is not a finite interval"
+            "joint limits of DOF 3 (l_upper_arm_twist): [5, 1.5] is not a finite interval"
         );
-        let s = serde_json::to_string(&JointLimits::HOAP2).unwrap();
+        let s = serde_json::to_string(&limits()).unwrap();
         assert!(s.contains("lower_rad"));
         let back: JointLimits = serde_json::from_str(&s).unwrap();
-        assert_eq!(back, JointLimits::HOAP2);
-        let bad = s.replace("1.5708", "-9.0");
+        assert_eq!(back, limits());
+        let bad = s.replace("0.01745", "-9.0");
         assert!(serde_json::from_str::<JointLimits>(&bad).is_err());
     }
 }

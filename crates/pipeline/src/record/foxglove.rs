@@ -214,6 +214,56 @@ pub fn command_joint_states(c: &RobotCommand) -> Value {
     v
 }
 
+fn dof_names(mask: u32) -> Vec<&'static str> {
+    JOINT_NAMES
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| mask & (1 << i) != 0)
+        .map(|(_, n)| *n)
+        .collect()
+}
+
+/// `hoapimit.json.Command`: what a robot command asked for and what was sent, how far apart
+/// they are, and what limited it (speed, collision and which link pairs).
+pub fn robot_command(c: &RobotCommand, link_names: &[String]) -> Value {
+    use crate::messages::{
+        COMMAND_COLLISION_LIMITED, COMMAND_GUARD_BLOCKED, COMMAND_RAMP, COMMAND_RATE_LIMITED,
+    };
+    let (t, source_id, sequence) = stamp(&c.header);
+    let distance = c
+        .target
+        .iter()
+        .zip(&c.joints)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    let pairs: Vec<Value> = c
+        .limiting_pairs()
+        .map(|(a, b)| {
+            json!([
+                name_of(link_names, u32::from(a), "link"),
+                name_of(link_names, u32::from(b), "link")
+            ])
+        })
+        .collect();
+    json!({
+        "timestamp": t,
+        "source_id": source_id,
+        "sequence": sequence,
+        "mode": command_joint_states(c)["mode"],
+        "target": nums(&c.target),
+        "sent": nums(&c.joints),
+        "distance_rad": num(distance),
+        "rate_limited": c.flags & COMMAND_RATE_LIMITED != 0,
+        "collision_limited": c.flags & COMMAND_COLLISION_LIMITED != 0,
+        "blocked": c.flags & COMMAND_GUARD_BLOCKED != 0,
+        "ramp": c.flags & COMMAND_RAMP != 0,
+        "rate_limited_dofs": dof_names(c.rate_limited),
+        "accel_exceeded_dofs": dof_names(c.accel_exceeded),
+        "limiting_pairs": pairs,
+    })
+}
+
 /// `foxglove.JointStates` of a retargeted teacher pose.
 pub fn pose_joint_states(p: &RetargetedPose) -> Value {
     joint_states(p.header.capture_time_ns, &p.joints)
@@ -493,6 +543,29 @@ pub mod schemas {
         properties["source_id"] = json!({ "type": "integer" });
         properties["sequence"] = json!({ "type": "integer" });
         json!({ "title": title, "description": description, "type": "object", "properties": properties })
+    }
+
+    /// `hoapimit.json.Command`.
+    pub fn robot_command() -> Value {
+        let nine = json!({ "type": "array", "items": number(), "minItems": 9, "maxItems": 9 });
+        let names = json!({ "type": "array", "items": { "type": "string" } });
+        stamped(
+            "hoapimit.json.Command",
+            "A robot command: the pose asked for, the pose sent and what limited it",
+            json!({
+                "mode": { "type": "string" },
+                "target": nine,
+                "sent": nine,
+                "distance_rad": number(),
+                "rate_limited": { "type": "boolean" },
+                "collision_limited": { "type": "boolean" },
+                "blocked": { "type": "boolean" },
+                "ramp": { "type": "boolean" },
+                "rate_limited_dofs": names,
+                "accel_exceeded_dofs": names,
+                "limiting_pairs": { "type": "array", "items": names }
+            }),
+        )
     }
 
     /// `hoapimit.json.Recognition`.

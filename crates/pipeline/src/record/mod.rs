@@ -8,6 +8,7 @@
 //! | [`CHANNEL_TF`] | `foxglove.FrameTransforms` (`jsonschema`) | `json` | [`crate::WorldState`] |
 //! | [`CHANNEL_SCENE`] | `foxglove.SceneUpdate` (`jsonschema`) | `json` | collision boxes + objects |
 //! | [`CHANNEL_ROBOT_JOINTS`] | `foxglove.JointStates` (`jsonschema`) | `json` | [`crate::RobotCommand`] |
+//! | [`CHANNEL_ROBOT_COMMAND`] | `hoapimit.json.Command` (`jsonschema`) | `json` | [`crate::RobotCommand`]: target, sent, limits |
 //! | [`CHANNEL_TEACHER_JOINTS`] | `foxglove.JointStates` (`jsonschema`) | `json` | [`crate::RetargetedPose`] |
 //! | [`CHANNEL_RECOGNITION`] | `hoapimit.json.Recognition` (`jsonschema`) | `json` | [`crate::RecognitionPosterior`] |
 //! | [`CHANNEL_DECISIONS`] | `hoapimit.json.Decision` (`jsonschema`) | `json` | [`crate::Decision`] |
@@ -45,6 +46,8 @@ pub const CHANNEL_TF: &str = "/tf";
 pub const CHANNEL_SCENE: &str = "/scene";
 /// `foxglove.JointStates` of robot commands.
 pub const CHANNEL_ROBOT_JOINTS: &str = "/robot/joint_states";
+/// Robot commands as JSON: target, pose sent, distance, what limited them.
+pub const CHANNEL_ROBOT_COMMAND: &str = "/robot/command";
 /// `foxglove.JointStates` of retargeted teacher poses.
 pub const CHANNEL_TEACHER_JOINTS: &str = "/teacher/joint_states";
 /// Recognition posteriors as JSON.

@@ -11,8 +11,8 @@ use serde_json::{Value, json};
 use super::foxglove::{self, CollisionBox};
 use super::{
     CHANNEL_DECISIONS, CHANNEL_EVENTS, CHANNEL_MODEL_UPDATES, CHANNEL_RECOGNITION,
-    CHANNEL_ROBOT_JOINTS, CHANNEL_SCENE, CHANNEL_TEACHER_JOINTS, CHANNEL_TF, META_SIZE, META_TOPIC,
-    RAW_MESSAGE_ENCODING, RAW_SCHEMA_ENCODING, raw_channel,
+    CHANNEL_ROBOT_COMMAND, CHANNEL_ROBOT_JOINTS, CHANNEL_SCENE, CHANNEL_TEACHER_JOINTS, CHANNEL_TF,
+    META_SIZE, META_TOPIC, RAW_MESSAGE_ENCODING, RAW_SCHEMA_ENCODING, raw_channel,
 };
 use crate::error::{Error, Result};
 use crate::messages::{AnyMessage, Header, LinkPose, MocapFrame, ObjectPose, Topic};
@@ -62,6 +62,7 @@ struct Channels {
     tf: u16,
     scene: u16,
     robot_joints: u16,
+    robot_command: u16,
     teacher_joints: u16,
     recognition: u16,
     decisions: u16,
@@ -183,6 +184,11 @@ impl McapRecorder {
             "foxglove.JointStates",
             schemas::joint_states(),
         )?;
+        let robot_command = json_channel(
+            CHANNEL_ROBOT_COMMAND,
+            "hoapimit.json.Command",
+            schemas::robot_command(),
+        )?;
         let teacher_joints = json_channel(
             CHANNEL_TEACHER_JOINTS,
             "foxglove.JointStates",
@@ -221,6 +227,7 @@ impl McapRecorder {
                 tf,
                 scene,
                 robot_joints,
+                robot_command,
                 teacher_joints,
                 recognition,
                 decisions,
@@ -296,6 +303,8 @@ impl McapRecorder {
             AnyMessage::RobotCommand(cmd) => {
                 let v = foxglove::command_joint_states(cmd);
                 self.write_json(c.robot_joints, CHANNEL_ROBOT_JOINTS, &h, &v)?;
+                let v = foxglove::robot_command(cmd, &self.config.link_names);
+                self.write_json(c.robot_command, CHANNEL_ROBOT_COMMAND, &h, &v)?;
             }
             AnyMessage::Retargeted(p) => {
                 let v = foxglove::pose_joint_states(p);

@@ -17,7 +17,8 @@ use imitation::bayes_selector::{self, ForwardSource};
 use imitation::kinematics::nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use imitation::{Input, Learner, Mode, Output, RobotObservation, TeacherFrame};
 use pipeline::{
-    COMMAND_GUARD_BLOCKED, CommandMode, ForwardModel, MAX_ACTIONS, NONE_ID, RECOGNITION_NOVEL,
+    COMMAND_COLLISION_LIMITED, COMMAND_GUARD_BLOCKED, COMMAND_MAX_PAIRS, COMMAND_RAMP,
+    COMMAND_RATE_LIMITED, CommandMode, ForwardModel, MAX_ACTIONS, NONE_ID, RECOGNITION_NOVEL,
     UpdateKind,
 };
 use pipeline::{
@@ -25,7 +26,7 @@ use pipeline::{
     RobotCommand, Stamper, Subscriber, Wire, WorldState,
 };
 use serde::{Deserialize, Serialize};
-use sim::{ActionPlayer, CollisionGuard};
+use sim::{ActionPlayer, CollisionGuard, Followed, SafeFollower};
 
 use super::Env;
 use crate::adaptation::{self, AdaptationTotals, Adapting, AttemptAdaptation};
@@ -160,6 +161,47 @@ enum Item {
     Key(imitation::Event),
 }
 
+/// Mimicry's phase in the learner node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Follow {
+    /// Not mimicking (or no teacher pose yet).
+    Idle,
+    /// On the way to the first teacher pose of the mimicry (a file's source holds that pose
+    /// meanwhile; a live stream goes on). `stuck` counts frames without progress.
+    Ramp { to: [f64; 9], stuck: u32 },
+    /// Following the teacher's latest pose.
+    Following,
+}
+
+/// Writes what the follower sent into command `c`: the pose asked for and the pose sent, and
+/// what limited it.
+fn mark(c: &mut RobotCommand, out: &Followed) {
+    c.target = out.target;
+    c.joints = out.sent;
+    if !out.rate_limited.is_empty() {
+        c.flags |= COMMAND_RATE_LIMITED;
+    }
+    if out.collision_limited {
+        c.flags |= COMMAND_COLLISION_LIMITED;
+    }
+    if out.held {
+        c.flags |= COMMAND_GUARD_BLOCKED;
+    }
+    c.rate_limited = u32::from(out.rate_limited.bits());
+    c.accel_exceeded = u32::from(out.accel_exceeded.bits());
+    let pairs = out.pairs();
+    c.pair_count = u32::try_from(pairs.len().min(COMMAND_MAX_PAIRS)).unwrap_or(0);
+    for (slot, (a, b)) in c.pairs.chunks_exact_mut(2).zip(pairs) {
+        // Link ids are below 18: a byte holds them.
+        slot[0] = u8::try_from(a.index()).unwrap_or(u8::MAX);
+        slot[1] = u8::try_from(b.index()).unwrap_or(u8::MAX);
+    }
+}
+
+/// Frames without progress after which a ramp that cannot reach its pose (a colliding one)
+/// gives way to following: half a second.
+const RAMP_STUCK_FRAMES: u32 = 60;
+
 /// Most ticks the learner commands ahead of the inputs it has applied (see
 /// [`Node::command_ahead`]); well inside the robot's 512-sample command queue.
 const MAX_AHEAD: u64 = 32;
@@ -197,6 +239,11 @@ struct Node<'a> {
     /// applied, no command is sent ahead.
     reset_sent_ns: u64,
     mimic_pose: Option<[f64; 9]>,
+    /// Every command passes it: joint, speed and acceleration limits, then the guard's
+    /// nearest free pose (mimicry) or its check (playback).
+    follower: SafeFollower,
+    /// Mimicry's phase.
+    follow: Follow,
     /// One sequence per topic, so that a gap in any of them means a lost message.
     stamp_recognition: Stamper,
     stamp_decision: Stamper,
@@ -447,6 +494,12 @@ impl Node<'_> {
                 self.progress.add_frame();
                 if self.learner.mode() == Mode::Mimic {
                     self.mimic_pose = Some(f.joints);
+                    if self.follow == Follow::Idle {
+                        self.follow = Follow::Ramp {
+                            to: f.joints,
+                            stuck: 0,
+                        };
+                    }
                 }
                 self.step(ports, Input::TeacherFrame(f), t)
             }
@@ -687,18 +740,32 @@ impl Node<'_> {
             action_id: NONE_ID,
             ..RobotCommand::ZERO
         };
+        if self.learner.mode() != Mode::Mimic {
+            self.follow = Follow::Idle;
+            self.mimic_pose = None;
+        }
+        c.target = self.last_target;
+        let mut held = true;
         if self.reset_requested {
             self.reset_requested = false;
             self.reset_sent_ns = t;
             self.player = None;
             self.last_target = self.rest;
+            c.target = self.rest;
+            self.follower.reset(&self.rest);
+            held = false;
             c.flags |= COMMAND_RESET_WORLD;
         } else if let Some((player, action)) = &mut self.player {
             let action = *action;
             c.action_id = action;
             match player.next_command(&self.guard)? {
                 Some(fc) => {
-                    self.last_target = fc.target;
+                    // The player checked its frame with the guard (holding when refused); the
+                    // speed limit and the guard again on what the limit leaves.
+                    let out = self.follower.follow_speed(&self.guard, &fc.target)?;
+                    self.last_target = out.sent;
+                    held = false;
+                    mark(&mut c, &out);
                     c.mode = CommandMode::Playback.code();
                     c.step = u32::try_from(fc.frame).unwrap_or(u32::MAX);
                     if fc.blocked.is_some() {
@@ -714,15 +781,29 @@ impl Node<'_> {
         } else if self.learner.mode() == Mode::Mimic
             && let Some(q) = self.mimic_pose
         {
-            // §II-B: a pose predicted to collide is not sent; the robot keeps its previous one.
-            if self.guard.is_free(&q) {
-                self.last_target = q;
-                c.mode = CommandMode::Mimic.code();
-            } else {
-                c.flags |= COMMAND_GUARD_BLOCKED;
+            // §II-B: a pose predicted to collide is not sent; the nearest free one is.
+            let goal = match self.follow {
+                Follow::Ramp { to, .. } => to,
+                Follow::Idle | Follow::Following => q,
+            };
+            let before = *self.follower.last();
+            let out = self.follower.follow(&self.guard, &goal)?;
+            self.last_target = out.sent;
+            held = false;
+            mark(&mut c, &out);
+            c.mode = CommandMode::Mimic.code();
+            if let Follow::Ramp { to, stuck } = &mut self.follow {
+                c.flags |= COMMAND_RAMP;
+                *stuck = if out.sent == before { *stuck + 1 } else { 0 };
+                if out.sent == *to || *stuck >= RAMP_STUCK_FRAMES {
+                    self.follow = Follow::Following;
+                }
             }
         }
-        c.joints = self.last_target;
+        if held {
+            self.follower.hold();
+            c.joints = self.last_target;
+        }
         ports.commands.send(&c)?;
         Ok(())
     }
@@ -879,6 +960,13 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         reset_requested: false,
         reset_sent_ns: 0,
         mimic_pose: None,
+        follower: SafeFollower::new(
+            model.motion_limits(scene.robot.max_acceleration_rad_s2)?,
+            scene.frame_dt(),
+            &scene.robot.rest_pose,
+            &CollisionGuard::new(&model),
+        )?,
+        follow: Follow::Idle,
         stamp_recognition: Stamper::new(SOURCE_LEARNER),
         stamp_decision: Stamper::new(SOURCE_LEARNER),
         stamp_update: Stamper::new(SOURCE_LEARNER),

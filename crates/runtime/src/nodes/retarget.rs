@@ -24,13 +24,17 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
     let (_, model) = run.load_scene()?;
     let mut joints = Retargeter::joint_space(LinearMap::identity(), *model.limits());
     let mut skeleton = match &run.source {
-        SourceSpec::Bvh { path, mapping } | SourceSpec::Mimic { path, mapping } => {
+        SourceSpec::Bvh { path, mapping } | SourceSpec::Mimic { path, mapping, .. } => {
             let bvh = retarget::Bvh::from_path(path)?;
             let config = match mapping {
                 Some(p) => MappingConfig::from_path(p)?,
                 None => MappingConfig::cmu_cgspeed()?,
             };
-            Some(Retargeter::for_skeleton(bvh.skeleton(), &config)?)
+            Some(Retargeter::for_skeleton(
+                bvh.skeleton(),
+                &config,
+                *model.limits(),
+            )?)
         }
         _ => None,
     };

@@ -116,7 +116,11 @@ pub(super) fn run(ctx: &NodeContext, env: &Env) -> Result<()> {
         SourceSpec::Teacher(steps) => teacher(&mut out, run, steps),
         SourceSpec::Bvh { path, .. } => bvh(&mut out, path),
         SourceSpec::Replay(path) => replay(&mut out, path),
-        SourceSpec::Mimic { path, .. } => mimic(&mut out, path),
+        SourceSpec::Mimic {
+            path,
+            mapping,
+            keep_first_frame,
+        } => mimic(&mut out, run, path, mapping.as_deref(), *keep_first_frame),
         SourceSpec::Interactive { mode } => interactive(&mut out, run, &env.shared, *mode),
     }
 }
@@ -316,14 +320,29 @@ pub fn mimic_ticks(dt_s: f64, frames: usize, path: &std::path::Path) -> Result<V
         .collect())
 }
 
-/// Mimicry (§II, Fig. 2b): the mimic key, then every file frame on its tick, then the idle
-/// key, which ends the run (the learner stops on it), then the last frame again until stopped.
-fn mimic(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
-    let bvh = retarget::Bvh::from_path(path)?;
-    let ticks = mimic_ticks(bvh.frame_time(), bvh.num_frames(), path)?;
+/// Mimicry (§II, Fig. 2b) as [`crate::MimicPlan`] says: the mimic key; the first followed
+/// frame held through the ramp; every followed file frame on its tick (a leading reference
+/// pose is not sent); then the idle key, which ends the run (the learner stops on it), then
+/// the last frame again until stopped.
+fn mimic(
+    out: &mut Emitter<'_>,
+    run: &RunConfig,
+    path: &std::path::Path,
+    mapping: Option<&std::path::Path>,
+    keep_first_frame: bool,
+) -> Result<()> {
+    let (bvh, plan) = crate::mimic_plan(run, path, mapping, keep_first_frame)?;
+    let lead = plan.ramp_ticks;
+    let ticks: Vec<u64> = (0..lead)
+        .chain(plan.ticks.iter().map(|t| t + lead))
+        .collect();
     let Some(&last_tick) = ticks.last() else {
         bail!("{}: the BVH file has no frames", path.display());
     };
+    let first = bvh
+        .frame(plan.skipped)
+        .context("the first followed frame")?;
+    let rows = std::iter::repeat_n(first, lead as usize).chain(bvh.frames().skip(plan.skipped));
     let skeleton_frame = |h: Header, row: &[f64]| {
         MocapFrame::skeleton(h, row).with_context(|| {
             format!(
@@ -333,7 +352,7 @@ fn mimic(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
             )
         })
     };
-    let mut frames = bvh.frames().zip(&ticks).peekable();
+    let mut frames = rows.zip(&ticks).peekable();
     let mut last: &[f64] = &[];
     for tick in 0..=last_tick + 1 {
         let Some(t) = out.tick()? else { return Ok(()) };
