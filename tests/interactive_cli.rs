@@ -146,3 +146,68 @@ fn a_line_that_is_not_a_key_is_named() {
         "{err}"
     );
 }
+
+/// Mimic mode on a live stream (the simulated teacher driven by keys, which cannot wait for
+/// the robot): the robot first ramps to the teacher's pose, then follows; every command of
+/// the run moves each DOF by at most its URDF velocity × dt and is free of self-collision by
+/// the brute-force check (issue 15).
+#[test]
+fn a_live_mimicry_ramps_first_and_every_command_is_within_the_limits() {
+    use pipeline::record::LogReader;
+    use pipeline::{AnyMessage, COMMAND_RAMP, COMMAND_RESET_WORLD, CommandMode, Topic};
+    let dir = tempfile::tempdir().unwrap();
+    let log = path(dir.path(), "mimic.mcap");
+    let prefix = format!("keysmimic-{}", std::process::id());
+    let args = [
+        "session", "--fast", "--json", "--record", &log, "--prefix", &prefix,
+    ];
+    // Mimic, two lifts and a push followed live, quit.
+    ok(with_keys(&args, "m\n1\n2\nf\n.\nq\n"));
+    let mut commands: Vec<pipeline::RobotCommand> =
+        LogReader::open_topics(Path::new(&log), &[Topic::RobotCommand])
+            .unwrap()
+            .read_all()
+            .unwrap()
+            .into_iter()
+            .filter_map(|m| match m.message {
+                AnyMessage::RobotCommand(c) => Some(c),
+                _ => None,
+            })
+            .collect();
+    commands.sort_by_key(|c| c.header.sequence);
+    let mimic: Vec<_> = commands
+        .iter()
+        .filter(|c| CommandMode::from_code(c.mode) == Some(CommandMode::Mimic))
+        .collect();
+    assert!(mimic.len() > 300, "{} mimic commands", mimic.len());
+    let ramp = mimic
+        .iter()
+        .take_while(|c| c.flags & COMMAND_RAMP != 0)
+        .count();
+    assert!(ramp >= 1, "the mimicry starts with its ramp");
+    assert_eq!(
+        mimic.iter().filter(|c| c.flags & COMMAND_RAMP != 0).count(),
+        ramp,
+        "ramp commands only at the start"
+    );
+    let model = sim::RobotModel::from_urdf_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hoap2.urdf"),
+    )
+    .unwrap();
+    let guard = sim::CollisionGuard::new(&model);
+    let max_step = model.velocity_limits().map(|v| v / 120.0);
+    for w in commands.windows(2) {
+        assert!(guard.check_brute_force(&w[1].joints).unwrap().is_empty());
+        if w[1].flags & COMMAND_RESET_WORLD != 0 {
+            continue; // the world is reset: the robot is put back, not moved
+        }
+        for (i, limit) in max_step.iter().enumerate() {
+            let step = (w[1].joints[i] - w[0].joints[i]).abs();
+            assert!(
+                step <= limit * (1.0 + 1e-9),
+                "command {}: DOF {i} stepped {step} rad",
+                w[1].header.sequence
+            );
+        }
+    }
+}

@@ -48,6 +48,33 @@ fn record_then_replay_gives_a_byte_identical_database_and_bad_files_are_named() 
     ));
     assert_eq!(live["attempts"], 6);
 
+    // Every command of the session (watching, then playbacks of the robot's attempts) moves
+    // each DOF by at most its URDF velocity × dt (issue 15), resets aside.
+    {
+        use pipeline::{AnyMessage, COMMAND_RESET_WORLD, Topic};
+        let mut commands: Vec<pipeline::RobotCommand> =
+            pipeline::record::LogReader::open_topics(Path::new(&log), &[Topic::RobotCommand])
+                .unwrap()
+                .read_all()
+                .unwrap()
+                .into_iter()
+                .filter_map(|m| match m.message {
+                    AnyMessage::RobotCommand(c) => Some(c),
+                    _ => None,
+                })
+                .collect();
+        commands.sort_by_key(|c| c.header.sequence);
+        let max_step = 5.0 / 120.0; // assets/hoap2.urdf: velocity="5" on every DOF
+        for w in commands.windows(2) {
+            if w[1].flags & COMMAND_RESET_WORLD == 0 {
+                for i in 0..9 {
+                    let step = (w[1].joints[i] - w[0].joints[i]).abs();
+                    assert!(step <= max_step * (1.0 + 1e-9), "DOF {i} stepped {step}");
+                }
+            }
+        }
+    }
+
     let replayed = path(dir.path(), "replayed.db");
     let out = json(&run_ok(&["replay", &log, "--db", &replayed, "--json"]));
     assert_eq!(out["attempts"], 6);

@@ -321,15 +321,18 @@ impl CommandMode {
 /// [`RobotCommand::flags`] bit: the collision guard rejected the requested pose and no free
 /// step toward it was found: the command holds the last safe pose.
 pub const COMMAND_GUARD_BLOCKED: u32 = 1;
+/// [`RobotCommand::flags`] bit: reset the world — the robot to its rest pose, the box to its
+/// start (the human's job in the paper, §IV-B footnote 4).
+pub const COMMAND_RESET_WORLD: u32 = 2;
 /// [`RobotCommand::flags`] bit: the speed or acceleration limit kept at least one DOF short of
 /// the target ([`RobotCommand::rate_limited`] names them).
-pub const COMMAND_RATE_LIMITED: u32 = 2;
+pub const COMMAND_RATE_LIMITED: u32 = 4;
 /// [`RobotCommand::flags`] bit: the collision guard refused the limited pose and the command
 /// is the nearest free pose found instead ([`RobotCommand::pairs`] names what collided).
-pub const COMMAND_COLLISION_LIMITED: u32 = 4;
+pub const COMMAND_COLLISION_LIMITED: u32 = 8;
 /// [`RobotCommand::flags`] bit: the robot is on its way to the first pose of a mimicry, before
 /// following.
-pub const COMMAND_RAMP: u32 = 8;
+pub const COMMAND_RAMP: u32 = 16;
 /// Link pairs a [`RobotCommand`] can name ([`RobotCommand::pairs`]).
 pub const COMMAND_MAX_PAIRS: usize = 8;
 
@@ -345,7 +348,7 @@ wire_struct! {
         pub action_id: u32,
         /// Playback step within the action (0 when not playing back).
         pub step: u32,
-        /// Bits [`COMMAND_GUARD_BLOCKED`], [`COMMAND_RATE_LIMITED`],
+        /// Bits [`COMMAND_GUARD_BLOCKED`], [`COMMAND_RESET_WORLD`], [`COMMAND_RATE_LIMITED`],
         /// [`COMMAND_COLLISION_LIMITED`], [`COMMAND_RAMP`].
         pub flags: u32,
         /// The pose sent: joint angles in [`JOINT_NAMES`] order, radians.

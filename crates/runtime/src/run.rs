@@ -17,9 +17,7 @@ pub const SOURCE_LEARNER: u32 = 3;
 /// Source id of the robot node (world states, box resets).
 pub const SOURCE_ROBOT: u32 = 4;
 
-/// `RobotCommand.flags` bit 1 (bit 0 is `COMMAND_GUARD_BLOCKED`): reset the world — robot to
-/// its rest pose, box to its start (the human's job in the paper, §IV-B footnote 4).
-pub(crate) const COMMAND_RESET_WORLD: u32 = 1 << 1;
+pub(crate) use pipeline::COMMAND_RESET_WORLD;
 
 /// Ticks a fast-mode source may run ahead of the learner (well inside the 512-sample queues).
 pub const FLOW_WINDOW: u64 = 64;

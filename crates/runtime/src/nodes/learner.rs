@@ -752,6 +752,7 @@ impl Node<'_> {
             self.player = None;
             self.last_target = self.rest;
             c.target = self.rest;
+            c.joints = self.rest;
             self.follower.reset(&self.rest);
             held = false;
             c.flags |= COMMAND_RESET_WORLD;
