@@ -49,6 +49,9 @@ enum Command {
     /// Feed the recorded inputs (mocap frames, the teacher's keys) of an MCAP log back through
     /// the same nodes; the model database is byte-identical to the live run's.
     Replay(session::ReplayArgs),
+    /// Rewrite a recording cut by a crash (`kill -9`, a power cut) into a complete MCAP file:
+    /// every intact chunk, the run's metadata, a summary, indexes and statistics.
+    Recover(RecoverArgs),
     /// Run one pipeline node as this process (started by `--processes` runs; not for hand use).
     #[command(hide = true)]
     Node(session::NodeArgs),
@@ -66,6 +69,47 @@ pub(crate) fn default_scene() -> std::path::PathBuf {
     if built.exists() { built } else { local }
 }
 
+/// Arguments of `hoapimit recover`.
+#[derive(Debug, clap::Args)]
+struct RecoverArgs {
+    /// The cut recording.
+    cut: std::path::PathBuf,
+    /// Where to write the complete one (must differ from the input).
+    out: std::path::PathBuf,
+    /// Print what was kept as one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
+    if args.cut == args.out {
+        anyhow::bail!(
+            "{}: recover writes a new file; give another output path",
+            args.out.display()
+        );
+    }
+    let r = pipeline::record::recover(&args.cut, &args.out)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&r)?);
+        return Ok(());
+    }
+    let span = r.log_time.map_or_else(String::new, |(a, b)| {
+        format!(", log time {:.3}–{:.3} s", a as f64 * 1e-9, b as f64 * 1e-9)
+    });
+    println!(
+        "{}: {} messages on {} channels{span}, {} metadata record(s) written",
+        args.out.display(),
+        r.messages,
+        r.channels,
+        r.metadata
+    );
+    match &r.cut {
+        Some(cut) => println!("{}: {cut}", args.cut.display()),
+        None => println!("{}: intact (nothing was lost)", args.cut.display()),
+    }
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -75,6 +119,7 @@ fn main() -> std::process::ExitCode {
         Command::Watch(args) => session::watch(args),
         Command::Imitate(args) => session::imitate(args),
         Command::Replay(args) => session::replay(args),
+        Command::Recover(args) => recover(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Node(args) => session::node(args),
     };

@@ -133,7 +133,8 @@ fn record_then_replay_gives_a_byte_identical_database_and_bad_files_are_named() 
         Err(e) => eprintln!("SKIPPED the independent MCAP reader check: cannot run python3 ({e})"),
     }
 
-    // A truncated log and a corrupt database are errors that name the file.
+    // A log cut in half (a crash) replays its intact prefix and says so, naming the file;
+    // one with nothing readable is an error that names it; so is a corrupt database.
     let bytes = std::fs::read(&log).unwrap();
     let cut = path(dir.path(), "cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
@@ -141,8 +142,20 @@ fn record_then_replay_gives_a_byte_identical_database_and_bad_files_are_named() 
         .args(["replay", &cut, "--db", &path(dir.path(), "x.db")])
         .output()
         .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("cut.mcap") && err.contains("intact prefix"),
+        "{err}"
+    );
+    let stub = path(dir.path(), "stub.mcap");
+    std::fs::write(&stub, &bytes[..200.min(bytes.len())]).unwrap();
+    let out = hoapimit()
+        .args(["replay", &stub, "--db", &path(dir.path(), "y.db")])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cut.mcap"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("stub.mcap"));
 
     let bad_db = path(dir.path(), "bad.db");
     let mut db = a.clone();
@@ -370,4 +383,24 @@ fn kill_during_a_model_save_leaves_a_loadable_database() {
         );
     }
     assert!(target.exists(), "no save ever completed");
+}
+
+/// A run recorded in real time (capture times from the wall clock, not the fast epoch)
+/// replays to the same database: the replay's flow control starts at the log's first frame
+/// (it used to wait for a learner that could not start, and hung).
+#[test]
+fn a_real_time_recording_replays_to_the_same_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = path(dir.path(), "rt.db");
+    let log = path(dir.path(), "rt.mcap");
+    let p = prefix("rt");
+    run_ok(&[
+        "watch", "--demos", "1", "--db", &db, "--record", &log, "--prefix", &p,
+    ]);
+    let replayed = path(dir.path(), "rt-replayed.db");
+    run_ok(&["replay", &log, "--db", &replayed]);
+    assert!(
+        std::fs::read(&db).unwrap() == std::fs::read(&replayed).unwrap(),
+        "the replay of a real-time recording differs from the live database"
+    );
 }

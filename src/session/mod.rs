@@ -250,20 +250,45 @@ pub(crate) fn imitate(args: &ImitateArgs) -> Result<()> {
 }
 
 /// The run description the recorder stored in `log`.
-fn read_meta(log: &Path) -> Result<RunMeta> {
-    // Checks every CRC first: a corrupt or truncated log is an error naming the file.
-    pipeline::record::LogReader::open(log)?.read_all()?;
+/// The run metadata of a log, and whether the log is cut (then the replay ends where its
+/// readable inputs do).
+fn read_meta(log: &Path) -> Result<(RunMeta, bool)> {
+    // Checks every CRC first. A log cut by a crash replays its intact prefix (the replay
+    // source reads the same prefix), said here; one with nothing readable is an error.
+    let (inputs, cut) = pipeline::record::LogReader::open(log)?.read_prefix()?;
+    if let Some(cut) = &cut {
+        let frames = inputs
+            .iter()
+            .filter(|m| matches!(m.message, pipeline::AnyMessage::Mocap(_)))
+            .count();
+        if frames == 0 {
+            bail!("{}: nothing could be read: {cut}", log.display());
+        }
+        eprintln!(
+            "{}: the log is cut; replaying its intact prefix ({frames} mocap frames, {} input \
+             messages): {cut}",
+            log.display(),
+            inputs.len()
+        );
+    }
     let bytes = std::fs::read(log).with_context(|| format!("reading {}", log.display()))?;
-    let reader = pipeline::mcap::read::LinearReader::new(&bytes)
-        .with_context(|| format!("{}: not a readable MCAP file", log.display()))?;
+    let reader = pipeline::mcap::read::LinearReader::new_with_options(
+        &bytes,
+        pipeline::mcap::read::Options::IgnoreEndMagic.into(),
+    )
+    .with_context(|| format!("{}: not a readable MCAP file", log.display()))?;
     for record in reader {
-        let record = record.with_context(|| format!("{}: bad MCAP record", log.display()))?;
+        let Ok(record) = record else {
+            // The damage the prefix check reported: the metadata comes before it or not at all.
+            break;
+        };
         if let pipeline::mcap::records::Record::Metadata(m) = record
             && m.name == "hoapimit.run"
             && let Some(json) = m.metadata.get(META_RUN)
         {
-            return serde_json::from_str(json)
-                .with_context(|| format!("{}: bad run metadata", log.display()));
+            let meta = serde_json::from_str(json)
+                .with_context(|| format!("{}: bad run metadata", log.display()))?;
+            return Ok((meta, cut.is_some()));
         }
     }
     bail!(
@@ -274,7 +299,7 @@ fn read_meta(log: &Path) -> Result<RunMeta> {
 
 /// `hoapimit replay`.
 pub(crate) fn replay(args: &ReplayArgs) -> Result<()> {
-    let meta = read_meta(&args.log)?;
+    let (meta, cut) = read_meta(&args.log)?;
     if meta.started_from_db && args.from.is_none() {
         eprintln!(
             "warning: the live run started from an existing database; pass it with --from \
@@ -298,7 +323,9 @@ pub(crate) fn replay(args: &ReplayArgs) -> Result<()> {
         db_in: Some(args.db.clone()),
         db_out: Some(args.db.clone()),
         max_attempts: meta.max_attempts,
-        stop_on_idle: meta.stop_on_idle,
+        // A cut log ends where its readable inputs do: the source's closing idle key ends the
+        // run there, whatever the recorded run's stop rule was waiting for.
+        stop_on_idle: meta.stop_on_idle || cut,
         record: None,
         run_dir: run_dir(&prefix)?,
         adapt: meta.adapt,

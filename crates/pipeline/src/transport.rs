@@ -182,27 +182,40 @@ pub struct CleanupReport {
     pub removed: Vec<NodeInfo>,
     /// Dead nodes that could not be cleaned, with iceoryx2's reason.
     pub failed: Vec<(NodeInfo, String)>,
+    /// Other prefixes whose every node was dead (a run killed with `kill -9`), cleaned and
+    /// retired.
+    pub retired_prefixes: Vec<String>,
 }
 
 impl CleanupReport {
     /// Whether nothing was found.
     pub fn is_empty(&self) -> bool {
-        self.removed.is_empty() && self.failed.is_empty()
+        self.removed.is_empty() && self.failed.is_empty() && self.retired_prefixes.is_empty()
     }
 }
 
 impl std::fmt::Display for CleanupReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "removed stale resources of {} dead node(s)",
-            self.removed.len()
-        )?;
+        if !self.removed.is_empty() || self.retired_prefixes.is_empty() {
+            write!(
+                f,
+                "removed stale resources of {} dead node(s)",
+                self.removed.len()
+            )?;
+        }
         for n in &self.removed {
             write!(f, " [{} pid {:?}]", n.name, n.pid)?;
         }
         for (n, why) in &self.failed {
             write!(f, "; could not clean {} pid {:?}: {why}", n.name, n.pid)?;
+        }
+        if !self.retired_prefixes.is_empty() {
+            write!(
+                f,
+                "{}cleaned the shared memory of dead runs {:?}",
+                if self.removed.is_empty() { "" } else { "; " },
+                self.retired_prefixes
+            )?;
         }
         Ok(())
     }
@@ -210,7 +223,9 @@ impl std::fmt::Display for CleanupReport {
 
 /// A set of services under one prefix: the factory of nodes.
 ///
-/// Creating a bus removes the stale shared memory of nodes that died under the same prefix
+/// Creating a bus removes the stale shared memory of nodes that died under the same prefix,
+/// and of every other prefix whose nodes are all dead — a run killed with `kill -9` under its
+/// own unique prefix leaves ~70 files in `/dev/shm` that no later run would otherwise see
 /// (see [`Bus::startup_cleanup`]), so a crash never needs manual cleanup.
 ///
 /// The iceoryx2 configuration is built in code from [`BusConfig`] (or from the file it names),
@@ -275,7 +290,70 @@ impl Bus {
             startup_cleanup: CleanupReport::default(),
         };
         bus.startup_cleanup = bus.cleanup_dead_nodes()?;
+        bus.startup_cleanup.retired_prefixes = bus.retire_dead_prefixes();
         Ok(bus)
+    }
+
+    /// The prefixes that have node files in this iceoryx2 root (`<prefix>_<id>.node_monitor`).
+    fn prefixes_on_disk(&self) -> Vec<String> {
+        let dir = std::path::PathBuf::from(self.iox.global.node_dir().to_string());
+        let suffix = ".node_monitor";
+        let mut out: Vec<String> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| {
+                let name = e.file_name().into_string().ok()?;
+                let stem = name.strip_suffix(suffix)?;
+                let (prefix, id) = stem.rsplit_once('_')?;
+                id.bytes()
+                    .all(|b| b.is_ascii_digit())
+                    .then(|| prefix.to_string())
+            })
+            .collect();
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// iceoryx2's dead-node cleanup for every other prefix on disk, and the prefix's last file
+    /// removed when no node of it is left. Only dead nodes are touched (iceoryx2 checks each
+    /// node's owner process), so a live run of another prefix is left alone. Best effort: a
+    /// prefix that cannot be inspected is skipped.
+    fn retire_dead_prefixes(&self) -> Vec<String> {
+        let mut retired = Vec::new();
+        for prefix in self.prefixes_on_disk() {
+            if prefix == self.config.prefix {
+                continue;
+            }
+            let mut other = self.config.clone();
+            other.prefix = prefix.clone();
+            if other.validate().is_err() {
+                continue;
+            }
+            let mut iox = self.iox.clone();
+            let Ok(file_prefix) = FileName::new(format!("{prefix}_").as_bytes()) else {
+                continue;
+            };
+            iox.global.prefix = file_prefix;
+            let bus = Self {
+                config: other,
+                iox,
+                startup_cleanup: CleanupReport::default(),
+            };
+            let Ok(nodes) = bus.nodes() else { continue };
+            // Only a prefix whose every node is dead: inaccessible or undefined ones (another
+            // user's, one being created) are not ours to touch.
+            if nodes.is_empty() || nodes.iter().any(|n| n.liveness != Liveness::Dead) {
+                continue;
+            }
+            if bus.cleanup_dead_nodes().is_ok_and(|r| r.failed.is_empty())
+                && bus.retire().unwrap_or(false)
+            {
+                retired.push(prefix);
+            }
+        }
+        retired
     }
 
     /// The settings.

@@ -395,3 +395,79 @@ fn an_independent_python_reader_accepts_the_recording() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A log cut at any byte (a crash mid-write) keeps its complete chunks: `read_prefix` returns
+/// exactly the first messages written, says where the damage is, and `recover` rewrites them
+/// into a file strict readers accept whole, with the run's metadata.
+#[test]
+fn a_log_cut_anywhere_keeps_its_complete_chunks_and_recovers() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("whole.mcap");
+    // 400 frames at 120 Hz span 3.3 s of log time: chunks close every 250 ms.
+    let mut rec = McapRecorder::create(&path, config()).unwrap();
+    let mut written = Vec::new();
+    for seq in 0..400 {
+        for m in one_of_each(seq) {
+            rec.record(&m).unwrap();
+            written.push(m);
+        }
+    }
+    rec.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut kept_before = 0;
+    for k in 1..=40 {
+        let at = bytes.len() * k / 41;
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &bytes[..at]).unwrap();
+        let (prefix, damage) = LogReader::open_topics(&cut, &Topic::ALL)
+            .unwrap()
+            .read_prefix()
+            .unwrap();
+        let damage = damage.expect("a cut file is damaged");
+        assert_eq!(damage.file_bytes, at as u64);
+        assert!(
+            damage.to_string().contains("damaged after them"),
+            "{damage}"
+        );
+        assert!(prefix.len() >= kept_before, "a longer cut keeps no less");
+        kept_before = prefix.len();
+        for (r, w) in prefix.iter().zip(&written) {
+            assert_eq!(r.message.to_bytes(), w.to_bytes(), "cut at {at}");
+        }
+        if prefix.is_empty() {
+            continue;
+        }
+        let out = dir.path().join("recovered.mcap");
+        let report = pipeline::record::recover(&cut, &out).unwrap();
+        assert!(report.cut.is_some());
+        assert_eq!(report.metadata, 1, "the run metadata is kept");
+        let back = LogReader::open_topics(&out, &Topic::ALL)
+            .unwrap()
+            .read_all()
+            .unwrap();
+        assert_eq!(back.len(), prefix.len(), "cut at {at}");
+        let summary = LogSummary::read(&out).unwrap();
+        assert!(summary.channels.contains_key("/tf"));
+    }
+    assert!(
+        kept_before > written.len() / 2,
+        "the last cuts keep most of the file"
+    );
+    // An intact file recovers to itself (nothing cut, nothing lost).
+    let out = dir.path().join("again.mcap");
+    let report = pipeline::record::recover(&path, &out).unwrap();
+    assert!(report.cut.is_none());
+    assert_eq!(
+        LogReader::open_topics(&out, &Topic::ALL)
+            .unwrap()
+            .read_all()
+            .unwrap()
+            .len(),
+        written.len()
+    );
+    // A file with nothing readable is an error naming it.
+    let stub = dir.path().join("stub.mcap");
+    std::fs::write(&stub, &bytes[..8]).unwrap();
+    let e = pipeline::record::recover(&stub, &dir.path().join("x.mcap")).unwrap_err();
+    assert!(e.to_string().contains("stub.mcap"), "{e}");
+}

@@ -180,8 +180,14 @@ fn status_text(s: &NodeStatus) -> String {
 }
 
 fn check_alive(handles: &mut [NodeHandle]) -> Result<()> {
-    for h in handles.iter_mut() {
-        let s = h.status()?;
+    for i in 0..handles.len() {
+        let s = handles[i].status()?;
+        // A node that finished because the learner just did (its ports closed between the
+        // monitor's two looks) is the run's normal end, not a failure.
+        if s == NodeStatus::Finished && learner_finished(handles)? {
+            return Ok(());
+        }
+        let h = &handles[i];
         if matches!(s, NodeStatus::Failed(_) | NodeStatus::Killed(_))
             || (s == NodeStatus::Finished && h.name() != NodeName::Learner.as_str())
         {
@@ -195,6 +201,15 @@ fn check_alive(handles: &mut [NodeHandle]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+fn learner_finished(handles: &mut [NodeHandle]) -> Result<bool> {
+    for h in handles.iter_mut() {
+        if h.name() == NodeName::Learner.as_str() {
+            return Ok(h.status()? == NodeStatus::Finished);
+        }
+    }
+    Ok(false)
 }
 
 /// Waits until every started node has signalled ready over iceoryx2, checking between

@@ -24,11 +24,13 @@
 pub mod foxglove;
 mod node;
 mod reader;
+mod recover;
 mod writer;
 
 pub use foxglove::CollisionBox;
 pub use node::{RecordSummary, run_recorder};
-pub use reader::{ChannelSummary, LogReader, LogSummary, RecordedMessage};
+pub use reader::{ChannelSummary, Cut, LogReader, LogSummary, RecordedMessage};
+pub use recover::{Recovered, recover};
 pub use writer::{McapRecorder, RecorderConfig};
 
 /// Message encoding of the raw channels: the little-endian `#[repr(C)]` image of `MESSAGES.md`.

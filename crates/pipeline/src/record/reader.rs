@@ -20,14 +20,48 @@ pub struct RecordedMessage {
     pub message: AnyMessage,
 }
 
+/// Where a damaged recording stops being readable: what [`LogReader::read_prefix`] kept.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Cut {
+    /// Messages of every channel read before the damage.
+    pub messages: u64,
+    /// Log time of the first of them, nanoseconds (`None`: none was read).
+    pub first_log_time: Option<u64>,
+    /// Log time of the last of them, nanoseconds (`None`: none was read).
+    pub last_log_time: Option<u64>,
+    /// Size of the file, bytes.
+    pub file_bytes: u64,
+    /// What the reader found where it stopped (a record cut short, a bad CRC, …).
+    pub reason: String,
+}
+
+impl std::fmt::Display for Cut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let span = match (self.first_log_time, self.last_log_time) {
+            (Some(a), Some(b)) => format!(
+                ", the first {:.3} s of the log",
+                b.saturating_sub(a) as f64 * 1e-9
+            ),
+            _ => String::new(),
+        };
+        write!(
+            f,
+            "{} messages read{span}; the file ({} bytes) is damaged after them: {}",
+            self.messages, self.file_bytes, self.reason
+        )
+    }
+}
+
 /// Iterates the raw messages of chosen topics in file order (the order the recorder
 /// received them), for replay. Any corruption or truncation ends the iteration with an error
-/// naming the file.
+/// naming the file; [`LogReader::read_prefix`] keeps what came before it instead.
 pub struct LogReader {
     path: PathBuf,
     inner: mcap::io::MessageReader<BufReader<File>>,
     topics: Vec<Topic>,
     index: u64,
+    first_log_time: Option<u64>,
+    last_log_time: Option<u64>,
     failed: bool,
 }
 
@@ -43,7 +77,7 @@ impl std::fmt::Debug for LogReader {
 
 /// Linear-reader options that check every CRC the file has (chunks before their messages are
 /// used, data section, summary) and refuse absurd record lengths from a corrupt length field.
-fn strict_options() -> mcap::sans_io::LinearReaderOptions {
+pub(super) fn strict_options() -> mcap::sans_io::LinearReaderOptions {
     mcap::sans_io::LinearReaderOptions {
         prevalidate_chunk_crcs: true,
         validate_data_section_crc: true,
@@ -53,7 +87,7 @@ fn strict_options() -> mcap::sans_io::LinearReaderOptions {
     }
 }
 
-fn open_mcap(path: &Path) -> Result<BufReader<File>> {
+pub(super) fn open_mcap(path: &Path) -> Result<BufReader<File>> {
     let io = |source| Error::Io {
         path: path.to_path_buf(),
         source,
@@ -96,6 +130,8 @@ impl LogReader {
             inner: mcap::io::MessageReader::new_with_options(open_mcap(path)?, strict_options()),
             topics: topics.to_vec(),
             index: 0,
+            first_log_time: None,
+            last_log_time: None,
             failed: false,
         })
     }
@@ -103,6 +139,35 @@ impl LogReader {
     /// Every message of the chosen topics, or the first error.
     pub fn read_all(self) -> Result<Vec<RecordedMessage>> {
         self.collect()
+    }
+
+    /// The messages of the chosen topics up to the first damage (a log cut by a crash, a bad
+    /// CRC), and where it is (`None`: the file is intact). Chunks are checked whole before
+    /// their messages are used, so the prefix holds complete chunks only.
+    ///
+    /// # Errors
+    /// Only for a message that is there but undecodable (an unknown schema or a wrong size:
+    /// another program's file, not a cut one).
+    pub fn read_prefix(mut self) -> Result<(Vec<RecordedMessage>, Option<Cut>)> {
+        let mut out = Vec::new();
+        while let Some(item) = self.next() {
+            match item {
+                Ok(m) => out.push(m),
+                Err(Error::Mcap { source, .. }) => {
+                    let file_bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
+                    let cut = Cut {
+                        messages: self.index,
+                        first_log_time: self.first_log_time,
+                        last_log_time: self.last_log_time,
+                        file_bytes,
+                        reason: source.to_string(),
+                    };
+                    return Ok((out, Some(cut)));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok((out, None))
     }
 
     fn decode(&self, index: u64, m: &mcap::Message<'_>) -> Result<Option<RecordedMessage>> {
@@ -168,6 +233,8 @@ impl Iterator for LogReader {
             };
             let index = self.index;
             self.index += 1;
+            self.first_log_time.get_or_insert(m.log_time);
+            self.last_log_time = Some(m.log_time);
             match self.decode(index, &m) {
                 Ok(Some(r)) => return Some(Ok(r)),
                 Ok(None) => continue,

@@ -26,6 +26,7 @@ use crate::messages::{AnyMessage, Header, LinkPose, MocapFrame, ObjectPose, Topi
 /// | `collision_boxes` | none | robot collision boxes drawn in `/scene` (Fig. 6) |
 /// | `compress` | true | zstd chunks (single-threaded: the machine has two cores) |
 /// | `flush_every` | 1024 | close a chunk after this many messages, so a crash loses little |
+/// | `max_chunk_ns` | 250 ms | close a chunk once it spans this much log time: a crash loses at most this much (plus what is still queued to the recorder) |
 /// | `metadata` | empty | run description (config, seeds) written as MCAP metadata `hoapimit.run` |
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RecorderConfig {
@@ -39,8 +40,16 @@ pub struct RecorderConfig {
     pub compress: bool,
     /// Messages per chunk before a flush.
     pub flush_every: u64,
+    /// Log time a chunk may span before it is closed and written, nanoseconds.
+    #[serde(default = "default_max_chunk_ns")]
+    pub max_chunk_ns: u64,
     /// Run metadata.
     pub metadata: BTreeMap<String, String>,
+}
+
+/// A quarter second: the loss bound of a crash (issue 16 asks for at most 1 s).
+fn default_max_chunk_ns() -> u64 {
+    250_000_000
 }
 
 impl Default for RecorderConfig {
@@ -51,6 +60,7 @@ impl Default for RecorderConfig {
             collision_boxes: Vec::new(),
             compress: true,
             flush_every: 1024,
+            max_chunk_ns: default_max_chunk_ns(),
             metadata: BTreeMap::new(),
         }
     }
@@ -92,6 +102,9 @@ pub struct McapRecorder {
     channels: Channels,
     config: RecorderConfig,
     since_flush: u64,
+    /// Earliest and latest log time in the chunk being written (topics arrive out of time
+    /// order: the teacher runs ahead of the robot).
+    chunk_span: Option<(u64, u64)>,
     counts: BTreeMap<String, u64>,
     scene_sizes: Option<Vec<(u32, [f64; 3])>>,
 }
@@ -236,6 +249,7 @@ impl McapRecorder {
             },
             config,
             since_flush: 0,
+            chunk_span: None,
             counts: BTreeMap::new(),
             scene_sizes: None,
         })
@@ -329,7 +343,12 @@ impl McapRecorder {
             AnyMessage::Mocap(MocapFrame { .. }) => {}
         }
         self.since_flush += 1;
-        if self.since_flush >= self.config.flush_every {
+        let t = h.capture_time_ns;
+        let (lo, hi) = self
+            .chunk_span
+            .map_or((t, t), |(a, b)| (a.min(t), b.max(t)));
+        self.chunk_span = Some((lo, hi));
+        if self.since_flush >= self.config.flush_every || hi - lo >= self.config.max_chunk_ns {
             self.flush()?;
         }
         Ok(())
@@ -338,6 +357,7 @@ impl McapRecorder {
     /// Closes the current chunk and flushes it to the file.
     pub fn flush(&mut self) -> Result<()> {
         self.since_flush = 0;
+        self.chunk_span = None;
         self.writer.flush().map_err(|source| Error::Mcap {
             path: self.path.clone(),
             source,

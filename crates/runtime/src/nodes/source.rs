@@ -255,8 +255,19 @@ fn bvh(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
 }
 
 fn replay(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
-    let log = pipeline::record::LogReader::open(path)?.read_all()?;
+    // A log cut by a crash replays its intact prefix (`hoapimit replay` says so).
+    let (log, _) = pipeline::record::LogReader::open(path)?.read_prefix()?;
     let mut last: Option<MocapFrame> = None;
+    let mut next_key = 0;
+    // The learner's clock starts at the log's first frame: a real-time recording's capture
+    // times are the wall clock's, not the fast epoch, and flow control would wait for a
+    // learner that cannot start (a replay of any real-time log hung here).
+    if let Some(first) = log.iter().find_map(|m| match &m.message {
+        pipeline::AnyMessage::Mocap(f) => Some(f.header.capture_time_ns),
+        _ => None,
+    }) {
+        out.learner_ns = first;
+    }
     for m in log {
         match m.message {
             pipeline::AnyMessage::Mocap(f) => {
@@ -269,6 +280,7 @@ fn replay(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
             // Only the teacher's keys are inputs: the robot's resets are recomputed.
             pipeline::AnyMessage::Event(e) if e.header.source_id == SOURCE_TEACHER => {
                 out.events.send(&e)?;
+                next_key = e.header.sequence + 1;
             }
             _ => {}
         }
@@ -279,7 +291,11 @@ fn replay(out: &mut Emitter<'_>, path: &std::path::Path) -> Result<()> {
     // The log ended before the run's stop rule fired: end the run there, as the idle key does.
     let mut seq = f.header.sequence + 1;
     let t = f.header.capture_time_ns + FRAME_PERIOD_NS;
-    out.key(t, |h| Event::mode_switch(h, WireMode::Idle))?;
+    // Numbered after the recorded keys: the learner takes a repeated number for a repeat.
+    out.events.send(&Event::mode_switch(
+        Header::new(SOURCE_TEACHER, next_key, t),
+        WireMode::Idle,
+    ))?;
     let mut t = t;
     loop {
         if !out.flow(t)? {
