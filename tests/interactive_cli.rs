@@ -153,8 +153,7 @@ fn a_line_that_is_not_a_key_is_named() {
 /// the brute-force check (issue 15).
 #[test]
 fn a_live_mimicry_ramps_first_and_every_command_is_within_the_limits() {
-    use pipeline::record::LogReader;
-    use pipeline::{AnyMessage, COMMAND_RAMP, COMMAND_RESET_WORLD, CommandMode, Topic};
+    use pipeline::{COMMAND_RAMP, COMMAND_RESET_WORLD, CommandMode};
     let dir = tempfile::tempdir().unwrap();
     let log = path(dir.path(), "mimic.mcap");
     let prefix = format!("keysmimic-{}", std::process::id());
@@ -163,18 +162,7 @@ fn a_live_mimicry_ramps_first_and_every_command_is_within_the_limits() {
     ];
     // Mimic, two lifts and a push followed live, quit.
     ok(with_keys(&args, "m\n1\n2\nf\n.\nq\n"));
-    let mut commands: Vec<pipeline::RobotCommand> =
-        LogReader::open_topics(Path::new(&log), &[Topic::RobotCommand])
-            .unwrap()
-            .read_all()
-            .unwrap()
-            .into_iter()
-            .filter_map(|m| match m.message {
-                AnyMessage::RobotCommand(c) => Some(c),
-                _ => None,
-            })
-            .collect();
-    commands.sort_by_key(|c| c.header.sequence);
+    let commands = common::robot_commands(Path::new(&log));
     let mimic: Vec<_> = commands
         .iter()
         .filter(|c| CommandMode::from_code(c.mode) == Some(CommandMode::Mimic))

@@ -51,19 +51,8 @@ fn record_then_replay_gives_a_byte_identical_database_and_bad_files_are_named() 
     // Every command of the session (watching, then playbacks of the robot's attempts) moves
     // each DOF by at most its URDF velocity × dt (issue 15), resets aside.
     {
-        use pipeline::{AnyMessage, COMMAND_RESET_WORLD, Topic};
-        let mut commands: Vec<pipeline::RobotCommand> =
-            pipeline::record::LogReader::open_topics(Path::new(&log), &[Topic::RobotCommand])
-                .unwrap()
-                .read_all()
-                .unwrap()
-                .into_iter()
-                .filter_map(|m| match m.message {
-                    AnyMessage::RobotCommand(c) => Some(c),
-                    _ => None,
-                })
-                .collect();
-        commands.sort_by_key(|c| c.header.sequence);
+        use pipeline::COMMAND_RESET_WORLD;
+        let commands = common::robot_commands(Path::new(&log));
         let max_step = 5.0 / 120.0; // assets/hoap2.urdf: velocity="5" on every DOF
         for w in commands.windows(2) {
             if w[1].flags & COMMAND_RESET_WORLD == 0 {
@@ -148,14 +137,14 @@ fn record_then_replay_gives_a_byte_identical_database_and_bad_files_are_named() 
         err.contains("cut.mcap") && err.contains("intact prefix"),
         "{err}"
     );
-    let stub = path(dir.path(), "stub.mcap");
-    std::fs::write(&stub, &bytes[..200.min(bytes.len())]).unwrap();
+    let head = path(dir.path(), "head.mcap");
+    std::fs::write(&head, &bytes[..200.min(bytes.len())]).unwrap();
     let out = hoapimit()
-        .args(["replay", &stub, "--db", &path(dir.path(), "y.db")])
+        .args(["replay", &head, "--db", &path(dir.path(), "y.db")])
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("stub.mcap"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("head.mcap"));
 
     let bad_db = path(dir.path(), "bad.db");
     let mut db = a.clone();

@@ -70,3 +70,21 @@ pub(crate) fn assert_says_each_thing_once(message: &str, file: Option<&str>) {
         );
     }
 }
+
+/// The robot commands a recording holds, in the order the learner sent them.
+pub(crate) fn robot_commands(log: &std::path::Path) -> Vec<pipeline::RobotCommand> {
+    use pipeline::{AnyMessage, Topic};
+    let mut commands: Vec<pipeline::RobotCommand> =
+        pipeline::record::LogReader::open_topics(log, &[Topic::RobotCommand])
+            .expect("the log opens")
+            .read_all()
+            .expect("the log reads")
+            .into_iter()
+            .filter_map(|m| match m.message {
+                AnyMessage::RobotCommand(c) => Some(c),
+                _ => None,
+            })
+            .collect();
+    commands.sort_by_key(|c| c.header.sequence);
+    commands
+}

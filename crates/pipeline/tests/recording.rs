@@ -466,8 +466,8 @@ fn a_log_cut_anywhere_keeps_its_complete_chunks_and_recovers() {
         written.len()
     );
     // A file with nothing readable is an error naming it.
-    let stub = dir.path().join("stub.mcap");
-    std::fs::write(&stub, &bytes[..8]).unwrap();
-    let e = pipeline::record::recover(&stub, &dir.path().join("x.mcap")).unwrap_err();
-    assert!(e.to_string().contains("stub.mcap"), "{e}");
+    let magic_only = dir.path().join("magic-only.mcap");
+    std::fs::write(&magic_only, &bytes[..8]).unwrap();
+    let e = pipeline::record::recover(&magic_only, &dir.path().join("x.mcap")).unwrap_err();
+    assert!(e.to_string().contains("magic-only.mcap"), "{e}");
 }
